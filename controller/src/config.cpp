@@ -227,6 +227,11 @@ void Validate(const ControllerConfig& c) {
   if (!(b.margin_m >= 0 && b.margin_m <= 0.2)) Fail(s, "balance.margin_m", "out of range [0, 0.2]");
   if (!(b.brake_time_s >= 0 && b.brake_time_s <= 1)) Fail(s, "balance.brake_time_s", "out of range [0, 1]");
   if (!(b.activation_m > 0 && b.activation_m <= 1)) Fail(s, "balance.activation_m", "out of range (0, 1]");
+  if (!(b.cop_margin_m >= 0 && b.cop_margin_m <= 0.1)) Fail(s, "balance.cop_margin_m", "out of range [0, 0.1]");
+  if (!(b.min_normal_N >= 0 && b.min_normal_N <= 1e4)) Fail(s, "balance.min_normal_N", "out of range [0, 1e4]");
+  if (!(b.friction >= 0.05 && b.friction <= 2)) Fail(s, "balance.friction", "out of range [0.05, 2]");
+  if (!(b.joint_margin_rad >= 0 && b.joint_margin_rad <= 0.5)) Fail(s, "balance.joint_margin_rad", "out of range [0, 0.5]");
+  if (!(b.joint_activation_rad >= 0 && b.joint_activation_rad <= 2)) Fail(s, "balance.joint_activation_rad", "out of range [0, 2]");
   if (c.exo.joints.size() > 8) Fail(s, "exo.joints", "at most 8 exo joints");
   if (!c.exo.task.empty() && !names.count(c.exo.task)) Fail(s, "exo.task", "unknown task '" + c.exo.task + "'");
 }
@@ -245,13 +250,19 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
   YAML::Node n = root["controller"] ? root["controller"] : root;
   if (root["controller"] && !root.IsMap()) Fail(source, "controller", "expected a mapping");
   CheckKeys(c, n, "", {"step_s", "gravity_compensation", "coriolis_compensation", "passivity",
-                       "moment_length_m", "damping", "tasks", "posture", "guides", "balance",
+                       "moment_length_m", "damping", "tasks", "posture", "guides", "balance", "task_base_wrench",
                        "stepping", "exo", "node", "stiffness_limit", "damping_limit"});
   cfg.stiffness_limit = GetD(c, n["stiffness_limit"], "stiffness_limit", cfg.stiffness_limit, 0, 4);
   cfg.damping_limit = GetD(c, n["damping_limit"], "damping_limit", cfg.damping_limit, 0, 2);
   cfg.step_s = GetD(c, n["step_s"], "step_s", cfg.step_s, 1e-6, 0.02);
   cfg.gravity_compensation = GetB(c, n["gravity_compensation"], "gravity_compensation", true);
   cfg.coriolis_compensation = GetB(c, n["coriolis_compensation"], "coriolis_compensation", false);
+  {
+    const std::string tb = GetS(c, n["task_base_wrench"], "task_base_wrench", "contacts");
+    if (tb == "contacts") cfg.task_base_wrench = ControllerConfig::TaskBaseWrench::kContacts;
+    else if (tb == "none") cfg.task_base_wrench = ControllerConfig::TaskBaseWrench::kNone;
+    else Fail(source, c.Where(n["task_base_wrench"], "task_base_wrench"), "'" + tb + "' (allowed: contacts, none)");
+  }
   cfg.moment_length_m = GetD(c, n["moment_length_m"], "moment_length_m", cfg.moment_length_m, 1e-3, 1);
   if (auto p = n["passivity"]) {
     CheckKeys(c, p, "passivity", {"tank_capacity_J", "tank_initial_J"});
@@ -269,7 +280,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     for (std::size_t i = 0; i < t.size(); ++i) {
       const YAML::Node e = t[i];
       const std::string path = "tasks[" + std::to_string(i) + "]";
-      CheckKeys(c, e, path, {"name", "link", "target", "frame", "offset_target", "level",
+      CheckKeys(c, e, path, {"name", "link", "target", "frame", "offset_target", "hold", "level",
                              "position", "orientation", "max_force_N"});
       TaskConfig task;
       const std::string role = GetS(c, e["target"], path + ".target", "");
@@ -286,6 +297,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
       task.link = GetS(c, e["link"], path + ".link", dl);
       task.X_link_task = GetPose(c, e["frame"], path + ".frame");
       task.offset_target = GetB(c, e["offset_target"], path + ".offset_target", true);
+      task.hold = GetB(c, e["hold"], path + ".hold", false);
       task.max_force_N = GetD(c, e["max_force_N"], path + ".max_force_N", 0.0, 0, 1e5);
       task.level = GetI(c, e["level"], path + ".level", DefaultLevel(task.target), 0, 15);
       AxisGains zero;
@@ -370,7 +382,9 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     }
   }
   if (auto b = n["balance"]) {
-    CheckKeys(c, b, "balance", {"enabled", "support", "margin_m", "brake_time_s", "activation_m"});
+    CheckKeys(c, b, "balance", {"enabled", "support", "margin_m", "brake_time_s", "activation_m",
+                                "contact_rows", "cop_margin_m", "min_normal_N", "friction",
+                                "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "cfm"});
     cfg.balance.enabled = GetB(c, b["enabled"], "balance.enabled", true);
     const std::string sup = GetS(c, b["support"], "balance.support", "ellipse");
     if (sup == "ellipse") cfg.balance.support = BalanceConfig::Support::kEllipse;
@@ -379,6 +393,14 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     cfg.balance.margin_m = GetD(c, b["margin_m"], "balance.margin_m", cfg.balance.margin_m, 0, 0.2);
     cfg.balance.brake_time_s = GetD(c, b["brake_time_s"], "balance.brake_time_s", cfg.balance.brake_time_s, 0, 1);
     cfg.balance.activation_m = GetD(c, b["activation_m"], "balance.activation_m", cfg.balance.activation_m, 1e-6, 1);
+    cfg.balance.contact_rows = GetB(c, b["contact_rows"], "balance.contact_rows", cfg.balance.contact_rows);
+    cfg.balance.cop_margin_m = GetD(c, b["cop_margin_m"], "balance.cop_margin_m", cfg.balance.cop_margin_m, 0, 0.1);
+    cfg.balance.min_normal_N = GetD(c, b["min_normal_N"], "balance.min_normal_N", cfg.balance.min_normal_N, 0, 1e4);
+    cfg.balance.friction = GetD(c, b["friction"], "balance.friction", cfg.balance.friction, 0.05, 2);
+    cfg.balance.joint_limit_rows = GetB(c, b["joint_limit_rows"], "balance.joint_limit_rows", cfg.balance.joint_limit_rows);
+    cfg.balance.joint_margin_rad = GetD(c, b["joint_margin_rad"], "balance.joint_margin_rad", cfg.balance.joint_margin_rad, 0, 0.5);
+    cfg.balance.cfm = GetD(c, b["cfm"], "balance.cfm", cfg.balance.cfm, 0, 1);
+    cfg.balance.joint_activation_rad = GetD(c, b["joint_activation_rad"], "balance.joint_activation_rad", cfg.balance.joint_activation_rad, 0, 2);
   }
   if (auto s = n["stepping"]) {
     CheckKeys(c, s, "stepping", {"enabled", "lift_height_m", "lift_speed_mps", "land_height_m", "single_support_margin_m"});

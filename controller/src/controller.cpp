@@ -38,6 +38,8 @@ struct TaskRt {
   bool have_held = false;
 };
 
+constexpr int kFootRows = 9;
+
 struct GuideRt {
   GuideConfig cfg;
   int task = -1;
@@ -61,20 +63,27 @@ struct Controller::Impl {
   std::array<Eigen::Isometry3d, 2> X_link_sole;
   std::array<double, 2> rest_z{{0, 0}};
   std::array<bool, 2> swing{{false, false}};
+  std::array<Eigen::Vector4d, 2> sole_box;
+  std::array<std::array<Eigen::Vector3d, 4>, 2> sole_corners;  // sole frame  // x_min, x_max, y_min, y_max in the sole frame
+  std::array<int, 2> foot_block{{-1, -1}};  // row of the foot's 6 rows in Jc, -1 not held
   int exo_task = -1;
   std::vector<int> exo_dofs;
   VectorXd posture_ref, posture_kp, posture_kd;
 
   // Dynamics workspace.
   Eigen::LLT<MatrixXd> llt;
-  MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, G, AG, Mlcp;
+  MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, Mlcp;
   VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gamma_lcp, gvec, tau_free,
-      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc;
+      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, lam, tmp_nj, tau_task;
+  MatrixXd R;  // LCP rows in joint-torque space (kMaxLcpRows x nj)
+  MatrixXd RW;  // R W (W = lcp_weight)
+  VectorXd lcp_weight;  // joint weights of the constraint torque: (effort limit / max)^2
   Eigen::Matrix<double, 6, 6> K6;
   Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt6;
   int nc = 0;
   PriorityProjector projector;
-  LcpSolver lcp{kMaxSupportEdges};
+  int max_lcp_rows = 0;  // support edges + 2 feet + 2 limits per joint
+  LcpSolver lcp{1};
   std::array<int, kMaxTasks + 1> level_row_start{};
   std::array<int, kMaxTasks> task_row{};
   std::array<TaskWrench, kMaxTasks> wrenches{};
@@ -96,19 +105,32 @@ struct Controller::Impl {
     Jtmp.setZero(6, nv);
     J_all.setZero(max_rows, nv);
     Jd.setZero(kMaxSupportEdges, nv);
-    G.setZero(nv, kMaxSupportEdges);
-    AG.setZero(nv, kMaxSupportEdges);
-    Mlcp.setZero(kMaxSupportEdges, kMaxSupportEdges);
+    max_lcp_rows = kMaxSupportEdges + 2 * kFootRows + 2 * nj;
+    lcp = LcpSolver(max_lcp_rows);
+    R.setZero(max_lcp_rows, nj);
+    RW.setZero(max_lcp_rows, nj);
+    lcp_weight.setOnes(nj);
+    {
+      const auto& lim = model.effort_limits();
+      const double emax = nj > 0 ? std::max(1e-9, lim.maxCoeff()) : 1.0;
+      for (int i = 0; i < nj; ++i) {
+        const double s = lim[i] > 0 ? lim[i] / emax : 1.0;
+        lcp_weight[i] = s * s;
+      }
+    }
+    Mlcp.setZero(kMaxSupportEdges + 2 * kFootRows + 2 * nj, kMaxSupportEdges + 2 * kFootRows + 2 * nj);
     JcdotV.setZero(12);
     tmp_nc.setZero(12);
+    lam0.setZero(12);
+    lam.setZero(12);
     c.setZero(nv);
     F_all.setZero(max_rows);
     for (VectorXd* v : {&gamma_pass, &gamma_hier, &gamma_free, &gamma_lcp, &gvec, &gen, &vdot, &tmp_nv})
       v->setZero(nv);
-    for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp}) v->setZero(nj);
-    qlcp.setZero(kMaxSupportEdges);
-    zlcp.setZero(kMaxSupportEdges);
-    wlcp.setZero(kMaxSupportEdges);
+    for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp, &tmp_nj, &tau_task}) v->setZero(nj);
+    qlcp.setZero(max_lcp_rows);
+    zlcp.setZero(max_lcp_rows);
+    wlcp.setZero(max_lcp_rows);
     projector = PriorityProjector(max_rows, nv);
     tank = cfg.tank_initial_J;
   }
@@ -135,6 +157,18 @@ struct Controller::Impl {
       K6.noalias() += L2 * Jb.bottomRows<3>().transpose() * Jb.bottomRows<3>();
     }
     llt6.compute(K6);
+  }
+
+  // Appends the xy of foot f's sole corners (after FK) to pts. The support region comes
+  // from the geometry of the soles in contact, not from the contact points: those
+  // flicker between 3 and 4 per foot as contact forces vanish at a corner, and a support
+  // that changes shape every step jolts the balance rows.
+  void SoleCorners(int f, int* n) noexcept {
+    const Eigen::Isometry3d X = data.X_world_link[sole_link[f]] * X_link_sole[f];
+    for (const auto& c : sole_corners[f]) {
+      if (*n >= kMaxSupportPoints) return;
+      pts[(*n)++] = (X * c).head<2>();
+    }
   }
 
   FrameState TaskFrame(const TaskRt& t, const VectorXd& v) noexcept {
@@ -193,6 +227,19 @@ std::unique_ptr<Controller> Controller::Create(const manikin::Model& model,
     im->sole_link[f] = sole.link;
     im->X_link_sole[f] = sole.X_link_sole;
     if (sole.link >= 0) im->rest_z[f] = im->data.X_world_link[sole.link].translation().z();
+    Eigen::Vector4d box(1e300, -1e300, 1e300, -1e300);
+    for (const auto& c : sole.corners_sole) {
+      box[0] = std::min(box[0], c.x());
+      box[1] = std::max(box[1], c.x());
+      box[2] = std::min(box[2], c.y());
+      box[3] = std::max(box[3], c.y());
+    }
+    const double m = config.balance.cop_margin_m;
+    if (sole.link >= 0 && config.balance.contact_rows && (box[1] - box[0] <= 2 * m || box[3] - box[2] <= 2 * m))
+      throw ConfigError(src + ": balance.cop_margin_m: " + std::to_string(m) + " m leaves no room in the " +
+                        (f == 0 ? "left" : "right") + " sole");
+    im->sole_box[f] = box;
+    im->sole_corners[f] = sole.corners_sole;
   }
   // Gain limits from the effective inertias at the neutral pose (see config.h).
   manikin::ComputeAll(model, im->data, q0, VectorXd::Zero(model.nv()));
@@ -371,7 +418,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
                          tg.linear_velocity.z() >= cfg.stepping.lift_speed_mps;
       if (wants && contact[o] && !im.swing[o]) {
         int n = 0;
-        for (int k = 0; k < s.feet[o].num_points; ++k) im.pts[n++] = s.feet[o].points_world[k].head<2>();
+        im.SoleCorners(o, &n);
         const SupportPolygon other =
             ConvexSupportPolygon(im.pts.data(), n, cfg.stepping.single_support_margin_m);
         if (other.valid() && other.Margin(com_xy) > 0.0) im.swing[f] = true;
@@ -383,6 +430,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   im.nc = 0;
   for (int f = 0; f < 2; ++f) {
     held[f] = contact[f] && !im.swing[f];
+    im.foot_block[f] = held[f] ? im.nc : -1;
     dg.foot_support[f] = held[f];
     dg.foot_swing[f] = im.swing[f];
     if (!held[f]) continue;
@@ -417,6 +465,10 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     Lc.triangularView<Eigen::Lower>().solveInPlace(y);
     Lc.transpose().triangularView<Eigen::Upper>().solveInPlace(y);
     im.c.noalias() = -MJ * y;
+    // Ground wrench under joint torques tau (feet held): lambda = lam0 - X_j tau, with
+    // lam0 = X b - (Jc M^-1 Jc^T)^-1 Jcdot v (M vdot + b = S^T tau + Jc^T lambda).
+    im.lam0.head(nc).noalias() = X * data.bias;
+    im.lam0.head(nc) -= y;
   }
   im.PrepareRealisation();
 
@@ -430,7 +482,6 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   int rows = 0;
   int num_levels = 0;
   int prev_level = -1;
-  int feet_rows = 0;  // rows of level 0 (above balance)
   double energy = 0.0, dissipation = 0.0;
   im.gamma_pass.setZero();
   dg.num_tasks = static_cast<int>(im.tasks.size());
@@ -445,7 +496,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     // Target: hold the last valid one (or the current pose at the first step).
     const Target& in = targets[t.cfg.target];
     const FrameState x = im.TaskFrame(t, v);
-    if (in.valid) {
+    if (in.valid && !t.cfg.hold) {
       t.held = in;
       t.have_held = true;
     } else if (!t.have_held) {
@@ -500,7 +551,6 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
       im.F_all.segment<3>(rows) = w.wrench.tail<3>();
       rows += 3;
     }
-    if (t.cfg.level == 0) feet_rows = rows;
   }
   im.level_row_start[num_levels] = rows;
   dg.damped_rows = rows > 0 ? im.projector.Compute(im.J_all.topRows(rows), im.A, cfg.damping) : 0;
@@ -540,11 +590,23 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   dg.tank_J = im.tank;
   dg.spring_energy_J = energy;
   im.gamma_free = im.gamma_pass + alpha * im.tmp_nv;
+  // Task forces act as joint torques only (J_j^T F): their base part J_b^T F would have
+  // to be pushed off the ground by the legs, a "phantom" external force at the task
+  // frame that tips the avatar over its toes when a target is out of reach. The weight
+  // (and bias) is carried by the feet: that part is realised through the contacts.
+  if (cfg.task_base_wrench == ControllerConfig::TaskBaseWrench::kNone) {
+    im.tau_task = im.gamma_free.tail(nj);
+    im.gamma_free.setZero();
+  } else {
+    im.tau_task.setZero();
+  }
   if (cfg.coriolis_compensation) im.gamma_free += data.bias;
   else if (cfg.gravity_compensation) im.gamma_free += data.gravity;
 
   // ---- realisation through the feet and the free prediction --------------------------------
   im.Realise(im.gamma_free, im.tau_free);
+  im.tau_free += im.tau_task;
+  im.gamma_free.tail(nj) += im.tau_task;
   StepStatus status = nc > 0 ? StepStatus::kOk : StepStatus::kNoSupport;
 
   // ---- balance LCP ---------------------------------------------------------------------------
@@ -559,8 +621,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   int npts = 0;
   for (int f = 0; f < 2; ++f) {
     if (!held[f]) continue;
-    for (int k = 0; k < s.feet[f].num_points && npts < kMaxSupportPoints; ++k)
-      im.pts[npts++] = s.feet[f].points_world[k].head<2>();
+    im.SoleCorners(f, &npts);
   }
   const bool ellipse = cfg.balance.support == BalanceConfig::Support::kEllipse;
   const SupportPolygon poly =
@@ -592,47 +653,150 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     dg.delta_over_d2 = ref > 0 ? dg.delta / ref : 0.0;
     dg.delta_next_free = delta_at(predict(im.tau_free, h, h));
   }
-  if (cfg.balance.enabled && support_ok) {
+  // Rows of the LCP, all in joint-torque space: w_i = r_i^T (tau_free + tau_lcp) + s_i
+  // with tau_lcp = R^T z (the minimum-norm joint torque acting on each row), so that
+  // W = R R^T is symmetric positive semi-definite (Lemke terminates) and every row sees
+  // the torques actually sent.
+  dg.lcp_contact_rows = 0;
+  dg.lcp_fallback = false;
+  if (cfg.balance.enabled && nc > 0) {
+    int m = 0;
+    // (a) Static balance (paper eq. 1-4): delta of the CoM predicted over the braking
+    //     horizon, r = T_a^2 S A J_delta^T.
     const double tb = cfg.balance.brake_time_s;
     const double tv = h + 2.0 * tb, ta = h + tb;
-    const Eigen::Vector2d xp = predict(im.tau_free, tv, ta);
-    int m = 0;
-    if (ellipse) {
-      im.qlcp[0] = ell.Delta(xp);
-      im.Jd.row(0).noalias() = ell.Gradient(xp).transpose() * Jxy;
-      m = 1;
-    } else {
-      for (int i = 0; i < poly.num_vertices; ++i) {
-        const double mg = poly.offset[i] - poly.normal[i].dot(xp);
-        if (mg < cfg.balance.activation_m) {
-          im.qlcp[m] = mg;
-          im.Jd.row(m).noalias() = -poly.normal[i].transpose() * Jxy;
+    if (support_ok) {
+      const Eigen::Vector2d xp = predict(im.tau_free, tv, ta);
+      int nd = 0;
+      if (ellipse) {
+        im.qlcp[0] = ell.Delta(xp);
+        im.Jd.row(0).noalias() = ell.Gradient(xp).transpose() * Jxy;
+        nd = 1;
+      } else {
+        for (int i = 0; i < poly.num_vertices; ++i) {
+          const double mg = poly.offset[i] - poly.normal[i].dot(xp);
+          if (mg < cfg.balance.activation_m) {
+            im.qlcp[nd] = mg;
+            im.Jd.row(nd).noalias() = -poly.normal[i].transpose() * Jxy;
+            ++nd;
+          }
+        }
+      }
+      for (int r = 0; r < nd; ++r) {
+        im.tmp_nv.noalias() = im.A * im.Jd.row(r).transpose();  // A symmetric
+        im.R.row(r) = (ta * ta) * im.tmp_nv.tail(nj).transpose();
+      }
+      m = nd;
+    }
+    const int m_com = m;
+    // (b) Contact wrench of each held foot (beyond the paper): lambda_f = lam0_f - X_j,f tau
+    //     kept with its centre of pressure in the sole, pushing, inside the friction pyramid.
+    if (cfg.balance.contact_rows) {
+      const double mu = cfg.balance.friction, cm = cfg.balance.cop_margin_m;
+      for (int f = 0; f < 2; ++f) {
+        const int k = im.foot_block[f];
+        if (k < 0) continue;
+        const Eigen::Matrix3d Rs = (data.X_world_link[im.sole_link[f]] * im.X_link_sole[f]).linear();
+        const Eigen::Vector4d& bx = im.sole_box[f];
+        const double x0 = bx[0] + cm, x1 = bx[1] - cm, y0 = bx[2] + cm, y1 = bx[3] - cm;
+        // Ground wrench of this foot under tau_free, sole frame.
+        Eigen::Matrix<double, 6, 1> wf = im.lam0.segment<6>(k);
+        wf.noalias() -= im.X.block(k, 6, 6, nj) * im.tau_free;
+        const double fz = std::max(0.0, Rs.col(2).dot(wf.head<3>()));
+        // Coefficients on (F_s, N_s) in the sole frame, and constants. The centre-of-
+        // pressure rows bound the moments with the normal force of the free prediction
+        // held fixed (|N_y| <= x fz): written with F_z free, the LCP would meet them by
+        // pressing the foot harder (a jump) instead of taking the moment away.
+        Eigen::Matrix<double, kFootRows, 6> a = Eigen::Matrix<double, kFootRows, 6>::Zero();
+        Eigen::Matrix<double, kFootRows, 1> c0 = Eigen::Matrix<double, kFootRows, 1>::Zero();
+        a(0, 2) = 1.0;  c0[0] = -cfg.balance.min_normal_N;   // F_z >= min_normal
+        a(1, 4) = 1.0;  c0[1] = x1 * fz;                      // cop_x <= x1:  x1 fz + N_y >= 0
+        a(2, 4) = -1.0; c0[2] = -x0 * fz;                     // cop_x >= x0: -x0 fz - N_y >= 0
+        a(3, 3) = -1.0; c0[3] = y1 * fz;                      // cop_y <= y1:  y1 fz - N_x >= 0
+        a(4, 3) = 1.0;  c0[4] = -y0 * fz;                     // cop_y >= y0:  N_x - y0 fz >= 0
+        a(5, 2) = mu;  a(5, 0) = -1.0;                        // |F_x| <= mu F_z
+        a(6, 2) = mu;  a(6, 0) = 1.0;
+        a(7, 2) = mu;  a(7, 1) = -1.0;                        // |F_y| <= mu F_z
+        a(8, 2) = mu;  a(8, 1) = 1.0;
+        for (int i = 0; i < kFootRows; ++i) {
+          Eigen::Matrix<double, 6, 1> aw;
+          aw.head<3>() = Rs * a.row(i).head<3>().transpose();
+          aw.tail<3>() = Rs * a.row(i).tail<3>().transpose();
+          im.R.row(m).noalias() = -aw.transpose() * im.X.block(k, 6, 6, nj);
+          im.qlcp[m] = aw.dot(wf) + c0[i];
           ++m;
         }
       }
     }
-    dg.lcp_size = m;
-    if (m > 0) {
-      for (int r = 0; r < m; ++r) {
-        im.gvec = im.Jd.row(r).transpose();
-        im.projector.Project(feet_rows, im.gvec);
-        im.G.col(r) = im.gvec;
+    const int m_contact = m - m_com;
+    // (c) Joint limits: q_j + T_v v_j + T_a^2 vdot_j stays inside [lo + margin, hi - margin].
+    dg.lcp_limit_rows = 0;
+    if (cfg.balance.joint_limit_rows) {
+      im.gen.head<6>().setZero();
+      im.gen.tail(nj) = im.tau_free;
+      im.tmp_nv = im.gen - data.bias;
+      im.vdot.noalias() = im.A * im.tmp_nv;
+      im.vdot += im.c;
+      const auto& lo = im.model.lower_limits();
+      const auto& hi = im.model.upper_limits();
+      const double jm = cfg.balance.joint_margin_rad, act = cfg.balance.joint_activation_rad;
+      for (int j = 0; j < nj && m + 2 <= im.max_lcp_rows; ++j) {
+        if (!(hi[j] > lo[j])) continue;
+        const double qj = s.q[7 + j];
+        const double qp = qj + tv * v[6 + j] + ta * ta * im.vdot[6 + j];
+        const double near = std::min(std::min(qj, qp) - lo[j], hi[j] - std::max(qj, qp));
+        if (near > act + jm) continue;
+        if (std::min(qj, qp) - lo[j] < act + jm) {
+          im.R.row(m) = (ta * ta) * im.A.block(6 + j, 6, 1, nj);
+          // Never pushed away from where it is: q' >= min(q, lo + margin) (a joint resting
+          // on its limit, a knee at 0, stays there without a push).
+          im.qlcp[m] = qp - std::min(qj, lo[j] + jm);
+          ++m;
+          ++dg.lcp_limit_rows;
+        }
+        if (hi[j] - std::max(qj, qp) < act + jm) {
+          im.R.row(m) = -(ta * ta) * im.A.block(6 + j, 6, 1, nj);
+          im.qlcp[m] = std::max(qj, hi[j] - jm) - qp;
+          ++m;
+          ++dg.lcp_limit_rows;
+        }
       }
-      auto AG = im.AG.leftCols(m);
-      AG.noalias() = im.A * im.G.leftCols(m);
-      auto Ml = im.Mlcp.topLeftCorner(m, m);
-      Ml.noalias() = (ta * ta) * im.Jd.topRows(m) * AG;
-      for (int i = 0; i < m; ++i)
-        for (int j = i + 1; j < m; ++j) Ml(i, j) = Ml(j, i) = 0.5 * (Ml(i, j) + Ml(j, i));
-      const LcpResult r = im.lcp.Solve(Ml, im.qlcp.head(m), im.zlcp.head(m), im.wlcp.head(m));
+    }
+    dg.lcp_size = m;
+    dg.lcp_contact_rows = m_contact;
+    if (m > 0) {
+      auto solve = [&](int r0, int n) {
+        auto Ml = im.Mlcp.topLeftCorner(n, n);
+        auto RW = im.RW.topRows(n);
+        RW = im.R.middleRows(r0, n) * im.lcp_weight.asDiagonal();
+        Ml.noalias() = RW * im.R.middleRows(r0, n).transpose();
+        // Constraint force mixing: W + eps diag(W) is positive definite, so the LCP always
+        // has a solution; a row that cannot hold with the others gives way by
+        // eps W_ii z_i instead of making the whole problem infeasible.
+        for (int i = 0; i < n; ++i) Ml(i, i) += cfg.balance.cfm * Ml(i, i) + 1e-12;
+        return im.lcp.Solve(Ml, im.qlcp.segment(r0, n), im.zlcp.head(n), im.wlcp.head(n));
+      };
+      LcpResult r = solve(0, m);
+      int r0 = 0, n = m;
+      if (r.status != LcpStatus::kOk && m_com > 0 && m > m_com) {
+        // Static balance and the contact wrenches cannot all hold (the CoM moves out
+        // faster than the feet can brake it): keep the feet on the ground.
+        r0 = m_com;
+        n = m - m_com;
+        r = solve(r0, n);
+        dg.lcp_fallback = true;
+      }
       dg.lcp_status = r.status;
       dg.lcp_iterations = r.pivots;
       dg.lcp_residual = r.residual;
       if (r.status == LcpStatus::kOk) {
-        im.gamma_lcp.noalias() = im.G.leftCols(m) * im.zlcp.head(m);
-        im.Realise(im.gamma_lcp, im.tau_lcp);
+        im.tau_lcp.noalias() = im.RW.topRows(n).transpose() * im.zlcp.head(n);
         im.last_tau_lcp = im.tau_lcp;
-        dg.lcp_active = im.zlcp.head(m).maxCoeff() > 0.0;
+        dg.lcp_active = im.zlcp.head(n).maxCoeff() > 0.0;
+        if (dg.lcp_fallback) {
+          ++im.lcp_failures;
+          status = StepStatus::kLcpFailed;
+        }
       } else {
         im.tau_lcp = im.last_tau_lcp;
         ++im.lcp_failures;
@@ -648,7 +812,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   out->tau = im.tau_free + im.tau_lcp;
   if (out->wanted.size() == nv) {
     out->wanted = im.gamma_free;
-    if (dg.lcp_active && dg.lcp_status == LcpStatus::kOk) out->wanted += im.gamma_lcp;
+    out->wanted.tail(nj) += im.tau_lcp;
   }
   int clamped = 0;
   const auto& lim = im.model.effort_limits();
@@ -661,6 +825,16 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   dg.clamped_joints = clamped;
   out->generalized.head<6>().setZero();
   out->generalized.tail(nj) = out->tau;
+  for (int f = 0; f < 2; ++f) {
+    dg.foot_wrench[f].setZero();
+    const int k = im.foot_block[f];
+    if (k < 0) continue;
+    Eigen::Matrix<double, 6, 1> lw = im.lam0.segment<6>(k);
+    lw.noalias() -= im.X.block(k, 6, 6, nj) * out->tau;
+    const Eigen::Matrix3d Rs = (data.X_world_link[im.sole_link[f]] * im.X_link_sole[f]).linear();
+    dg.foot_wrench[f].head<3>() = Rs.transpose() * lw.head<3>();
+    dg.foot_wrench[f].tail<3>() = Rs.transpose() * lw.tail<3>();
+  }
   if (support_ok) dg.delta_next = delta_at(predict(out->tau, h, h));
   else dg.delta_next = dg.delta = dg.delta_over_d2 = dg.delta_next_free = 0.0;
   dg.num_guides = static_cast<int>(im.guides.size());

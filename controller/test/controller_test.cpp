@@ -63,6 +63,16 @@ ControllerConfig BaseConfig() {
   return c;
 }
 
+// The priority and passivity properties are those of the task controller; the LCP's
+// constraint torques (like contact forces, they hold and push) are outside them. The rig's
+// arbitrary state has centres of pressure far outside the soles, so the contact-wrench
+// rows would act at once: these tests run the task controller without the LCP.
+ControllerConfig TaskConfigOnly() {
+  ControllerConfig c = BaseConfig();
+  c.balance.enabled = false;
+  return c;
+}
+
 // Task Jacobian (6 x nv) of a role's link origin.
 MatrixXd RoleJacobian(const manikin::Model& model, manikin::Data& data, manikin::Role r) {
   MatrixXd J(6, model.nv());
@@ -72,7 +82,7 @@ MatrixXd RoleJacobian(const manikin::Model& model, manikin::Data& data, manikin:
 
 TEST(Priorities, PostureTorqueChangesNoHigherTaskAcceleration) {
   Rig rig;
-  ControllerConfig with = BaseConfig(), without = BaseConfig();
+  ControllerConfig with = TaskConfigOnly(), without = TaskConfigOnly();
   with.posture.kp = 60.0;
   with.posture.kd = 0.0;
   without.posture.enabled = false;
@@ -267,7 +277,7 @@ EnergyRun RunClosedLoop(const ControllerConfig& cfg, double seconds) {
 }
 
 TEST(Passivity, EnergyNeverIncreasesOverTenSecondsWithGravityCompensation) {
-  ControllerConfig cfg = BaseConfig();
+  ControllerConfig cfg = TaskConfigOnly();
   cfg.tank_capacity_J = 0.0;  // stateless guard: RK4 may call Step at intermediate states
   const EnergyRun r = RunClosedLoop(cfg, 10.0);
   RecordProperty("e0", std::to_string(r.e0));
@@ -280,7 +290,7 @@ TEST(Passivity, EnergyNeverIncreasesOverTenSecondsWithGravityCompensation) {
 }
 
 TEST(Passivity, EnergyWithGravityNeverIncreasesWithoutCompensation) {
-  ControllerConfig cfg = BaseConfig();
+  ControllerConfig cfg = TaskConfigOnly();
   cfg.tank_capacity_J = 0.0;
   cfg.gravity_compensation = false;
   cfg.posture.kp = 800.0;  // holds the body against gravity (it sags, then settles)

@@ -42,6 +42,10 @@ struct TaskConfig {
   /// The target frame is target_pose * X_link_task (the actor holds the tool as the
   /// avatar does). false: the target pose is the task frame's target directly.
   bool offset_target = true;
+  /// Hold the pose the task frame had at the first step (after Create/Reset) and ignore
+  /// the actor's target of this role: e.g. a pelvis kept where it stands when the actor's
+  /// pelvis (a much taller body, retargeted raw) is no target for the avatar.
+  bool hold = false;
   /// Priority level, 0 = highest. Defaults: feet 0, hands/tools 2, head/pelvis/torso 3
   /// (balance is the unilateral constraint between level 0 and the rest; posture is last).
   int level = 2;
@@ -91,6 +95,24 @@ struct BalanceConfig {
   double brake_time_s = 0.05;
   /// Polygon: an edge enters the LCP when its predicted margin is below this [m].
   double activation_m = 0.05;
+  /// Contact-wrench rows (beyond the paper: the static CoM criterion does not see the
+  /// dynamic moments of fast task motions). With the feet held, the ground wrench of each
+  /// foot is linear in the joint torques; rows keep its centre of pressure inside the
+  /// sole shrunk by cop_margin_m, its normal force >= min_normal_N and its tangential
+  /// force inside a friction pyramid of coefficient friction, so the held feet never
+  /// roll, lift or slide and the constrained-dynamics model stays true.
+  bool contact_rows = true;
+  double cop_margin_m = 0.01;   ///< [0, 0.1]
+  double min_normal_N = 0.0;    ///< [0, 1e4]
+  double friction = 0.5;        ///< [0.05, 2]
+  /// Joint-limit rows: a joint predicted (over the braking horizon) closer than
+  /// joint_margin_rad to a position limit gets a row that stops it there, so that the
+  /// simulator's own limit never engages and the controller's model stays true.
+  bool joint_limit_rows = true;
+  double joint_margin_rad = 0.03;      ///< [0, 0.5]
+  double joint_activation_rad = 0.08;  ///< [0, 2]: rows only for joints this close
+  /// Constraint force mixing of the LCP (relative to each row's diagonal) [0, 1].
+  double cfm = 0.02;
 };
 
 struct SteppingConfig {
@@ -109,6 +131,14 @@ struct ExoConfig {
 };
 
 struct ControllerConfig {
+  /// What becomes of the base part J_b^T F of the task forces. kContacts (default, DESIGN
+  /// section 7): realised through the feet like every generalized force, so the closed
+  /// loop is exactly the dynamically consistent, passive one. kNone: task forces act as
+  /// joint torques J_j^T F only; the base part would be a force the legs push off the
+  /// ground as if an external hand pulled the avatar, which tips it over its toes when a
+  /// target is out of reach (Bullet closed loop); the weight is still carried by the feet.
+  enum class TaskBaseWrench { kContacts, kNone };
+  TaskBaseWrench task_base_wrench = TaskBaseWrench::kContacts;
   double step_s = 0.001;                 ///< control period h (0, 0.02]
   bool gravity_compensation = true;
   /// Also compensate C(q, v) v. Off by default: it is not power-neutral and breaks the

@@ -119,8 +119,15 @@ struct Diagnostics {
   double lcp_residual = 0.0;
   std::uint64_t lcp_failures = 0;
   bool lcp_active = false;        ///< some z > 0 this step
+  int lcp_contact_rows = 0;       ///< of lcp_size: rows on the feet's ground wrenches
+  int lcp_limit_rows = 0;         ///< of lcp_size: joint-limit rows
+  bool lcp_fallback = false;      ///< the full LCP failed; solved with the contact rows only
   // Feet.
   std::array<bool, 2> foot_support{};  ///< held by the controller this step
+  /// Ground wrench on each held foot predicted for the torques sent (constrained
+  /// dynamics), sole frame: force [N] then moment about the sole origin [N*m]; zero when
+  /// the foot is not held.
+  std::array<Eigen::Matrix<double, 6, 1>, 2> foot_wrench{};
   std::array<bool, 2> foot_swing{};    ///< tracking task (lifted)
   // Tasks and guides (index = config order; posture not included).
   int num_tasks = 0;
