@@ -29,3 +29,9 @@ if(VH_WITH_BENCHMARKS AND TARGET vh::physics_node AND TARGET vh::controller AND 
                         vh::manikin CLI11::CLI11 nlohmann_json::nlohmann_json)
   target_compile_definitions(vh-bench-cosim PRIVATE VH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+# Closed-loop diagnostic for developers (deploy/diag/closed_loop.cpp).
+if(TARGET vh::physics_node AND TARGET vh::controller AND TARGET vh_mocap_io)
+  add_executable(vh-diag-closed-loop diag/closed_loop.cpp)
+  target_link_libraries(vh-diag-closed-loop PRIVATE vh::physics_node vh::physics vh::controller vh_mocap_io vh::mocap
+                        vh::manikin CLI11::CLI11)
+endif()

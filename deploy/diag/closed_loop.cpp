@@ -1,0 +1,197 @@
+// vh-diag-closed-loop: a developer's closed-loop diagnostic. Runs a scenario variant's
+// controller and physics cores in one process (no DDS) on the configs a demo run wrote to
+// out/<scenario>/<variant>/, with the scenario's clip retargeted as the gateway does
+// (--mode 0; --roles keeps only some target roles) or fixed hand offsets (--mode 1), and
+// prints every --every seconds: pelvis height ratio, CoM, delta/d^2, LCP size/activity,
+// passivity scale and tank, per foot the contact points, the normal force and centre of
+// pressure measured in Bullet next to those the controller predicted for the torques it
+// sent one step earlier (in parentheses), the foot tilt, the largest torque / limit, the
+// clamped joints and the hand errors; --joints adds the fast or strongly driven joints.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "vh/controller/config.h"
+#include "vh/controller/contacts.h"
+#include "vh/controller/controller.h"
+#include "vh/manikin/model.h"
+#include "vh/mocap/load.h"
+#include "vh/mocap/source.h"
+#include "vh/mocap/targets.h"
+#include "vh/physics/config.h"
+#include "vh/physics/node.h"
+#include "vh/physics/world.h"
+
+namespace fs = std::filesystem;
+using vh::controller::TargetRole;
+
+static TargetRole CoreRole(vh::mocap::Role r, bool* ok) {
+  using M = vh::mocap::Role;
+  using C = vh::controller::TargetRole;
+  *ok = true;
+  switch (r) {
+    case M::kPelvis: return C::kPelvis;
+    case M::kTorso: return C::kTorso;
+    case M::kHead: return C::kHead;
+    case M::kLeftHand: return C::kLeftHand;
+    case M::kRightHand: return C::kRightHand;
+    case M::kLeftFoot: return C::kLeftFoot;
+    case M::kRightFoot: return C::kRightFoot;
+    case M::kLeftTool: return C::kLeftTool;
+    case M::kRightTool: return C::kRightTool;
+    default: *ok = false; return C::kPelvis;
+  }
+}
+
+int main(int argc, char** argv) {
+  CLI::App app{"vh-diag-closed-loop: in-process closed-loop diagnostic of a scenario variant (see the header of deploy/diag/closed_loop.cpp)"};
+  std::string vdir, scen, roles = "all";
+  double duration = 3.0, every = 0.05;
+  int mode = 0;  // 0 clip, 1 fixed: hands offset
+  double off = 0.1, jthr = 0.5, tthr = 1e9;
+  bool joints = false;
+  app.add_flag("--joints", joints, "also print joints faster than --jthr or with torque above --tthr");
+  app.add_option("--jthr", jthr, "[rad/s]")->capture_default_str();
+  app.add_option("--tthr", tthr, "[N m]")->capture_default_str();
+  app.add_option("--vdir", vdir, "directory with the variant's physics.yaml and controller.yaml (a demo run's out/<scenario>/<variant>)")->required();
+  app.add_option("--scenario", scen, "scenario directory (clip.bvh, gateway.yaml)")->required();
+  app.add_option("--duration", duration, "simulated seconds")->capture_default_str();
+  app.add_option("--every", every, "print period [s]")->capture_default_str();
+  app.add_option("--mode", mode, "0: the clip; 1: hands pushed forward by --off over 1 s")->capture_default_str();
+  app.add_option("--off", off, "hand offset of --mode 1 [m]")->capture_default_str();
+  app.add_option("--roles", roles, "comma list of core roles kept: pelvis,torso,head,lh,rh,lf,rf");
+  CLI11_PARSE(app, argc, argv);
+  const auto pcfg = vh::physics::LoadNodeConfig((fs::path(vdir) / "physics.yaml").string());
+  auto parts = vh::physics::LoadNodeParts(pcfg);
+  const vh::manikin::Model& model = *parts.model;
+  auto world = vh::physics::World::Create(model, parts.scene, pcfg.world);
+  world->Reset(model.NeutralConfiguration(), Eigen::VectorXd::Zero(model.nv()));
+  const auto ccfg = vh::controller::LoadControllerConfig((fs::path(vdir) / "controller.yaml").string());
+  auto ctrl = vh::controller::Controller::Create(model, ccfg);
+  auto cmd = ctrl->MakeCommand();
+  const auto gcfg = vh::mocap::LoadGatewayConfig((fs::path(scen) / "gateway.yaml").string());
+  vh::mocap::ClipSource src(vh::mocap::LoadClipFile((fs::path(scen) / "clip.bvh").string(), gcfg));
+  const auto map = gcfg.has_map ? gcfg.map : vh::mocap::GuessTargetMap(src.segment_names());
+  vh::mocap::Retargeter rt(map, src.segment_names(), src.reference(), src.first_frame(), src.stature_m());
+  const std::size_t ns = src.segment_names().size();
+  std::vector<vh::mocap::SegmentPose> now(ns), before(ns);
+  vh::mocap::TargetSet mts;
+  const double hsrc = 1.0 / src.rate_hz();
+  auto keep = [&](TargetRole r) {
+    if (roles == "all") return true;
+    const char* n = "";
+    switch (r) {
+      case TargetRole::kPelvis: n = "pelvis"; break;
+      case TargetRole::kTorso: n = "torso"; break;
+      case TargetRole::kHead: n = "head"; break;
+      case TargetRole::kLeftHand: n = "lh"; break;
+      case TargetRole::kRightHand: n = "rh"; break;
+      case TargetRole::kLeftFoot: n = "lf"; break;
+      case TargetRole::kRightFoot: n = "rf"; break;
+      default: n = "tool"; break;
+    }
+    return ("," + roles + ",").find("," + std::string(n) + ",") != std::string::npos;
+  };
+  const int feet[2] = {model.Foot(vh::manikin::Role::kLeftFoot).link, model.Foot(vh::manikin::Role::kRightFoot).link};
+  const int lh = model.RoleLink(vh::manikin::Role::kLeftHand), rh = model.RoleLink(vh::manikin::Role::kRightHand);
+  Eigen::Vector3d lh0 = world->LinkPose(lh).translation(), rh0 = world->LinkPose(rh).translation();
+  std::array<Eigen::Matrix<double, 6, 1>, 2> prev_w{};
+  vh::controller::RobotState st;
+  vh::controller::TargetSet targets;
+  const double h = pcfg.world.step_s;
+  const int steps = static_cast<int>(duration / h);
+  const int pe = std::max(1, static_cast<int>(every / h));
+  const double z0 = world->state().q(2);
+  std::printf("#  t    pz    cx     cy   d/d2  lcp alpha  tank | L: n  Fz   copx  copy  |w| | R: n Fz copx copy |w| | taumax clamp | ehl ehr\n");
+  for (int k = 0; k < steps; ++k) {
+    const auto& s = world->state();
+    const double t = s.time_s;
+    const double tc = std::min(t, src.duration_s());
+    src.SampleAt(tc, now.data());
+    src.SampleAt(std::max(0.0, tc - hsrc), before.data());
+    rt.ApplyWithTwist(now.data(), before.data(), tc >= hsrc ? hsrc : 0.0, &mts);
+    for (auto& tg : targets.by_role) tg.valid = false;
+    if (mode == 0) {
+      for (int i = 0; i < mts.count; ++i) {
+        const auto& m = mts.targets[static_cast<std::size_t>(i)];
+        bool ok = false;
+        const auto role = CoreRole(m.role, &ok);
+        if (!ok || m.confidence <= 0 || !keep(role)) continue;
+        auto& o = targets[role];
+        o.valid = true;
+        o.X_world.setIdentity();
+        o.X_world.translation() = m.p_world;
+        o.X_world.linear() = m.q_world.normalized().toRotationMatrix();
+        o.linear_velocity = m.v_world;
+        o.angular_velocity = m.w_world;
+      }
+    } else {
+      const double a = std::min(1.0, t / 1.0);
+      for (int f = 0; f < 2; ++f) {
+        auto& o = targets[f == 0 ? TargetRole::kLeftHand : TargetRole::kRightHand];
+        o.valid = true;
+        o.X_world = world->LinkPose(f == 0 ? lh : rh);
+        o.X_world.translation() = (f == 0 ? lh0 : rh0) + Eigen::Vector3d(a * off, 0, 0);
+        o.linear_velocity.setZero();
+        o.angular_velocity.setZero();
+      }
+    }
+    st.step = s.step;
+    st.time_s = t;
+    st.q = s.q;
+    st.v = s.v;
+    for (auto& f : st.feet) f.num_points = 0;
+    double Fz[2] = {0, 0};
+    Eigen::Vector3d cop[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    int np[2] = {0, 0};
+    for (int c = 0; c < s.num_contacts; ++c) {
+      const auto& ct = s.contacts[static_cast<std::size_t>(c)];
+      const bool a_link = ct.body_a >= 0 && ct.body_a < model.num_links();
+      const bool b_link = ct.body_b >= 0 && ct.body_b < model.num_links();
+      if (a_link && !b_link) vh::controller::AddFootContact(model, ct.body_a, ct.point, &st);
+      if (b_link && !a_link) vh::controller::AddFootContact(model, ct.body_b, ct.point, &st);
+      const int link = a_link && !b_link ? ct.body_a : -1;
+      if (link >= 0) {
+        const int f = vh::controller::FootOfLink(model, link);
+        if (f >= 0) {
+          Fz[f] += ct.normal_force_N;
+          cop[f] += ct.normal_force_N * ct.point;
+          ++np[f];
+        }
+      }
+    }
+    const auto stc = ctrl->Step(st, targets, &cmd);
+    if (k % pe == 0) std::printf("      lcp m=%d contact=%d it=%d fb=%d st=%s\n", cmd.diag.lcp_size, cmd.diag.lcp_contact_rows, cmd.diag.lcp_iterations, cmd.diag.lcp_fallback ? 1 : 0, vh::controller::ToString(cmd.diag.lcp_status));
+    if (k % pe == 0) {
+      const auto& d = cmd.diag;
+      double taumax = 0;
+      for (int i = 0; i < cmd.tau.size(); ++i)
+        if (model.effort_limits()[i] > 0) taumax = std::max(taumax, std::abs(cmd.tau[i]) / model.effort_limits()[i]);
+      std::printf("%5.2f %5.3f %6.3f %6.3f %6.2f %d%d %5.2f %5.2f |", t, s.q(2) / z0, d.com_xy.x(), d.com_xy.y(),
+                  d.delta_over_d2, d.lcp_size, d.lcp_active ? 1 : 0, d.passivity_scale, d.tank_J);
+      for (int f = 0; f < 2; ++f) {
+        Eigen::Vector3d c = Fz[f] > 0 ? Eigen::Vector3d(cop[f] / Fz[f]) : Eigen::Vector3d::Zero();
+        const Eigen::Isometry3d X = world->LinkPose(feet[f]) * model.Foot(f == 0 ? vh::manikin::Role::kLeftFoot : vh::manikin::Role::kRightFoot).X_link_sole;
+        const Eigen::Vector3d cl = X.inverse() * c;
+        // foot angular velocity from the link pose via the model's FK of v: use base of feet link approximate
+        const auto& pw = prev_w[f];
+        std::printf(" %2d %6.1f(%6.1f) %6.3f(%6.3f) %6.3f %5.2f |", np[f], Fz[f], pw[2], cl.x(), pw[2] > 1 ? -pw[4] / pw[2] : 0.0, cl.y(),
+                    std::acos(std::clamp(X.linear()(2, 2), -1.0, 1.0)) * 57.3);
+      }
+      std::printf(" %4.2f %2d | %5.3f %5.3f st=%s\n", taumax, d.clamped_joints, d.tasks[2].position_error_m,
+                  d.tasks[3].position_error_m, vh::controller::ToString(stc));
+      if (joints) {
+        std::printf("   base v %6.2f %6.2f %6.2f w %6.2f %6.2f %6.2f\n", s.v[0], s.v[1], s.v[2], s.v[3], s.v[4], s.v[5]);
+        for (int j = 0; j < model.nj(); ++j) {
+          if (std::abs(s.v[6 + j]) > jthr || std::abs(cmd.tau[j]) > tthr)
+            std::printf("   %-24s q %6.3f v %6.2f tau %7.2f (lim %5.1f)\n", model.joint_names()[j].c_str(), s.q[7 + j], s.v[6 + j], cmd.tau[j], model.effort_limits()[j]);
+        }
+      }
+    }
+    prev_w = cmd.diag.foot_wrench;
+    world->Step(cmd.tau);
+  }
+  return 0;
+}
