@@ -319,7 +319,8 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     }
   }
   if (auto p = n["posture"]) {
-    CheckKeys(c, p, "posture", {"enabled", "kp", "kd", "reference"});
+    CheckKeys(c, p, "posture", {"enabled", "kp", "kd", "reference", "projected"});
+    cfg.posture.projected = GetB(c, p["projected"], "posture.projected", true);
     cfg.posture.enabled = GetB(c, p["enabled"], "posture.enabled", true);
     cfg.posture.kp = GetD(c, p["kp"], "posture.kp", cfg.posture.kp, 0, 1e5);
     cfg.posture.kd = GetD(c, p["kd"], "posture.kd", cfg.posture.kd, 0, 1e4);
@@ -384,7 +385,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
   if (auto b = n["balance"]) {
     CheckKeys(c, b, "balance", {"enabled", "support", "margin_m", "brake_time_s", "activation_m",
                                 "contact_rows", "cop_margin_m", "min_normal_N", "friction",
-                                "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "cfm"});
+                                "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "cfm", "cfm_contact", "normal_slack_N"});
     cfg.balance.enabled = GetB(c, b["enabled"], "balance.enabled", true);
     const std::string sup = GetS(c, b["support"], "balance.support", "ellipse");
     if (sup == "ellipse") cfg.balance.support = BalanceConfig::Support::kEllipse;
@@ -400,6 +401,8 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     cfg.balance.joint_limit_rows = GetB(c, b["joint_limit_rows"], "balance.joint_limit_rows", cfg.balance.joint_limit_rows);
     cfg.balance.joint_margin_rad = GetD(c, b["joint_margin_rad"], "balance.joint_margin_rad", cfg.balance.joint_margin_rad, 0, 0.5);
     cfg.balance.cfm = GetD(c, b["cfm"], "balance.cfm", cfg.balance.cfm, 0, 1);
+    cfg.balance.normal_slack_N = GetD(c, b["normal_slack_N"], "balance.normal_slack_N", cfg.balance.normal_slack_N, 1e-3, 1e4);
+    cfg.balance.cfm_contact = GetD(c, b["cfm_contact"], "balance.cfm_contact", cfg.balance.cfm_contact, 0, 1);
     cfg.balance.joint_activation_rad = GetD(c, b["joint_activation_rad"], "balance.joint_activation_rad", cfg.balance.joint_activation_rad, 0, 2);
   }
   if (auto s = n["stepping"]) {

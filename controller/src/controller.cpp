@@ -34,11 +34,12 @@ struct TaskRt {
   int foot = -1;       // 0 left, 1 right, -1 not a foot task
   int guide = -1;      // index into guides
   int rows = 0;        // 3 or 6
+  bool realise_base = true;  // base part J_b^T F realised through the feet
   Target held;
   bool have_held = false;
 };
 
-constexpr int kFootRows = 9;
+constexpr int kFootRows = 10;
 
 struct GuideRt {
   GuideConfig cfg;
@@ -74,7 +75,7 @@ struct Controller::Impl {
   Eigen::LLT<MatrixXd> llt;
   MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, Mlcp;
   VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gamma_lcp, gvec, tau_free,
-      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, lam, tmp_nj, tau_task;
+      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, lam, tmp_nj, tau_task, gamma_pass_j, gamma_hier_j;
   MatrixXd R;  // LCP rows in joint-torque space (kMaxLcpRows x nj)
   MatrixXd RW;  // R W (W = lcp_weight)
   VectorXd lcp_weight;  // joint weights of the constraint torque: (effort limit / max)^2
@@ -125,7 +126,7 @@ struct Controller::Impl {
     lam.setZero(12);
     c.setZero(nv);
     F_all.setZero(max_rows);
-    for (VectorXd* v : {&gamma_pass, &gamma_hier, &gamma_free, &gamma_lcp, &gvec, &gen, &vdot, &tmp_nv})
+    for (VectorXd* v : {&gamma_pass_j, &gamma_hier_j, &gamma_pass, &gamma_hier, &gamma_free, &gamma_lcp, &gvec, &gen, &vdot, &tmp_nv})
       v->setZero(nv);
     for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp, &tmp_nj, &tau_task}) v->setZero(nj);
     qlcp.setZero(max_lcp_rows);
@@ -275,6 +276,9 @@ std::unique_ptr<Controller> Controller::Create(const manikin::Model& model,
         rt.foot = f;
       }
     }
+    rt.realise_base = config.task_base_wrench == ControllerConfig::TaskBaseWrench::kContacts ||
+                      t.target == TargetRole::kPelvis || t.target == TargetRole::kTorso ||
+                      t.target == TargetRole::kLeftFoot || t.target == TargetRole::kRightFoot;
     im->tasks.push_back(rt);
     im->task_names.push_back(t.name);
   }
@@ -555,9 +559,18 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   im.level_row_start[num_levels] = rows;
   dg.damped_rows = rows > 0 ? im.projector.Compute(im.J_all.topRows(rows), im.A, cfg.damping) : 0;
   im.gamma_hier.setZero();
-  for (int l = 0; l < num_levels; ++l) {
-    const int r0 = im.level_row_start[l], r1 = im.level_row_start[l + 1];
-    im.gvec.noalias() = im.J_all.middleRows(r0, r1 - r0).transpose() * im.F_all.segment(r0, r1 - r0);
+  for (int oi = 0; oi < static_cast<int>(im.order.size()); ++oi) {
+    // Task by task (the projection is linear). task_base_wrench none: a hand/head/tool
+    // task's force acts through its joints only, [0; J_j^T F], and the projection then adds
+    // what keeps the higher levels (the pelvis) unaccelerated; all of it is realised
+    // through the feet below.
+    const int ti = im.order[oi];
+    const int r = im.task_row[ti];
+    if (r < 0) continue;
+    const int n = im.tasks[ti].rows;
+    const int r0 = im.level_row_start[level_of_task[ti]];
+    im.gvec.noalias() = im.J_all.middleRows(r, n).transpose() * im.F_all.segment(r, n);
+    if (!im.tasks[ti].realise_base) im.gvec.head<6>().setZero();
     im.gamma_pass += im.gvec;
     im.projector.Project(r0, im.gvec);
     im.gamma_hier += im.gvec;
@@ -575,7 +588,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
       dissipation += im.posture_kd[i] * vj[i] * vj[i];
     }
     im.gamma_pass += im.gvec;
-    im.projector.Project(rows, im.gvec);
+    if (cfg.posture.projected) im.projector.Project(rows, im.gvec);
     im.gamma_hier += im.gvec;
   }
   // Passivity guard: the projections' extra power p_x = v^T (Gamma_hier - Gamma_pass) is
@@ -594,12 +607,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   // to be pushed off the ground by the legs, a "phantom" external force at the task
   // frame that tips the avatar over its toes when a target is out of reach. The weight
   // (and bias) is carried by the feet: that part is realised through the contacts.
-  if (cfg.task_base_wrench == ControllerConfig::TaskBaseWrench::kNone) {
-    im.tau_task = im.gamma_free.tail(nj);
-    im.gamma_free.setZero();
-  } else {
-    im.tau_task.setZero();
-  }
+  im.tau_task.setZero();
   if (cfg.coriolis_compensation) im.gamma_free += data.bias;
   else if (cfg.gravity_compensation) im.gamma_free += data.gravity;
 
@@ -703,21 +711,23 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
         Eigen::Matrix<double, 6, 1> wf = im.lam0.segment<6>(k);
         wf.noalias() -= im.X.block(k, 6, 6, nj) * im.tau_free;
         const double fz = std::max(0.0, Rs.col(2).dot(wf.head<3>()));
-        // Coefficients on (F_s, N_s) in the sole frame, and constants. The centre-of-
-        // pressure rows bound the moments with the normal force of the free prediction
-        // held fixed (|N_y| <= x fz): written with F_z free, the LCP would meet them by
-        // pressing the foot harder (a jump) instead of taking the moment away.
+        // Coefficients on (F_s, N_s) in the sole frame, and constants: exact centre-of-
+        // pressure rows (x0 F_z <= -N_y <= x1 F_z, ...) and an upper bound on F_z: without
+        // it the LCP met a centre-of-pressure row by pressing the foot harder (a jump)
+        // instead of taking the moment away.
+        const double fz_max = fz + cfg.balance.normal_slack_N;
         Eigen::Matrix<double, kFootRows, 6> a = Eigen::Matrix<double, kFootRows, 6>::Zero();
         Eigen::Matrix<double, kFootRows, 1> c0 = Eigen::Matrix<double, kFootRows, 1>::Zero();
         a(0, 2) = 1.0;  c0[0] = -cfg.balance.min_normal_N;   // F_z >= min_normal
-        a(1, 4) = 1.0;  c0[1] = x1 * fz;                      // cop_x <= x1:  x1 fz + N_y >= 0
-        a(2, 4) = -1.0; c0[2] = -x0 * fz;                     // cop_x >= x0: -x0 fz - N_y >= 0
-        a(3, 3) = -1.0; c0[3] = y1 * fz;                      // cop_y <= y1:  y1 fz - N_x >= 0
-        a(4, 3) = 1.0;  c0[4] = -y0 * fz;                     // cop_y >= y0:  N_x - y0 fz >= 0
+        a(1, 2) = x1;  a(1, 4) = 1.0;                         // cop_x <= x1:  x1 F_z + N_y >= 0
+        a(2, 2) = -x0; a(2, 4) = -1.0;                        // cop_x >= x0: -x0 F_z - N_y >= 0
+        a(3, 2) = y1;  a(3, 3) = -1.0;                        // cop_y <= y1:  y1 F_z - N_x >= 0
+        a(4, 2) = -y0; a(4, 3) = 1.0;                         // cop_y >= y0:  N_x - y0 F_z >= 0
         a(5, 2) = mu;  a(5, 0) = -1.0;                        // |F_x| <= mu F_z
         a(6, 2) = mu;  a(6, 0) = 1.0;
         a(7, 2) = mu;  a(7, 1) = -1.0;                        // |F_y| <= mu F_z
         a(8, 2) = mu;  a(8, 1) = 1.0;
+        a(9, 2) = -1.0; c0[9] = fz_max;                       // F_z <= F_z,free + slack
         for (int i = 0; i < kFootRows; ++i) {
           Eigen::Matrix<double, 6, 1> aw;
           aw.head<3>() = Rs * a.row(i).head<3>().transpose();
@@ -773,7 +783,13 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
         // Constraint force mixing: W + eps diag(W) is positive definite, so the LCP always
         // has a solution; a row that cannot hold with the others gives way by
         // eps W_ii z_i instead of making the whole problem infeasible.
-        for (int i = 0; i < n; ++i) Ml(i, i) += cfg.balance.cfm * Ml(i, i) + 1e-12;
+        // The contact rows are kept nearly hard (cfm_contact): a foot that rolls breaks the
+        // model every other row relies on.
+        for (int i = 0; i < n; ++i) {
+          const int row = r0 + i;
+          const bool contact_row = row >= m_com && row < m_com + m_contact;
+          Ml(i, i) += (contact_row ? cfg.balance.cfm_contact : cfg.balance.cfm) * Ml(i, i) + 1e-12;
+        }
         return im.lcp.Solve(Ml, im.qlcp.segment(r0, n), im.zlcp.head(n), im.wlcp.head(n));
       };
       LcpResult r = solve(0, m);

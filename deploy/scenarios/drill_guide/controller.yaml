@@ -11,24 +11,26 @@ controller:
   # the legs like an external pull at the hand (controller/README.md).
   task_base_wrench: none
   tasks:
-    - {name: left_foot,  target: left_foot,  level: 0,
+    - {name: left_foot,  target: left_foot,  level: 0, hold: true,
        position: {kp: 2000, kd: 80}, orientation: {kp: 200, kd: 8}}
-    - {name: right_foot, target: right_foot, level: 0,
+    - {name: right_foot, target: right_foot, level: 0, hold: true,
        position: {kp: 2000, kd: 80}, orientation: {kp: 200, kd: 8}}
-    # The pelvis's current pose, held above the hands: with task_base_wrench none it acts
-    # through the priorities only (the hands work in its dynamically consistent null
-    # space, so they do not drag the pelvis); its own force has no joint part.
+    # The pelvis holds the pose it stands in (the actor's pelvis is no target for this
+    # body), above the hands: they reach with the spine and arms without dragging it.
     - {name: pelvis, target: pelvis, level: 1, hold: true,
-       position: {kp: 2000, kd: 100}, orientation: {kp: 500, kd: 40}}
-    - {name: left_hand,  target: left_hand,  level: 2, max_force_N: 30,
+       position: {kp: 300, kd: 60}, orientation: {kp: 60, kd: 12}}
+    - {name: left_hand,  target: left_hand,  level: 2, max_force_N: 10,
        position: {kp: 300, kd: 25}, orientation: {kp: 5, kd: 0.2}}
     # The drill in the right hand: task frame at the bit's tip, x along the bit (the
     # hand's -z, see scene.yaml).
-    - {name: drill, target: right_hand, link: right_hand, level: 2, max_force_N: 30,
+    - {name: drill, target: right_hand, link: right_hand, level: 2, max_force_N: 10,
        frame: {xyz: [0.0, 0.0, -0.23], rpy: [0, 1.5707963267948966, 0]},
        position: {kp: 300, kd: 25}, orientation: {kp: 5, kd: 0.2}}
     - {name: head, target: head, level: 3, orientation: {kp: 10, kd: 0.5}}
-  posture: {enabled: true, kp: 30, kd: 3}
+  # Plain joint torques, not projected: with the feet and the pelvis held, the legs have
+  # no motion left in the tasks' null space and a projected leg posture becomes an
+  # internal force loop through the feet that Bullet's soft contacts turn into chatter.
+  posture: {enabled: true, kp: 30, kd: 3, projected: false}
   guides:
     # Drill: the bit's tip on the drilling axis through the hole, orientation fixed along
     # it: one DoF (along the axis) left to the actor.
@@ -45,8 +47,11 @@ controller:
       active: false            # switched on at t = 2.6 s by the scenario (probe guide_events)
       fade_s: 0.5
       orientation: {type: aim, axis: [0, 0, -1], point: [0.90, -0.20, 1.30], kp: 20, kd: 1}
+  stepping: {enabled: false}   # the actor does not step; the feet hold where they stand
   balance:
     enabled: true
-    min_normal_N: 30    # each held foot keeps pressing: no fast drop of the body
+    min_normal_N: 40    # each held foot keeps pressing: no fast drop of the body
     support: ellipse
-    margin_m: 0.01
+    margin_m: 0.03      # room ahead of the CoM to brake it
+    brake_time_s: 0.3
+    cfm: 0.001

@@ -15,20 +15,24 @@ controller:
        position: {kp: 2000, kd: 80}, orientation: {kp: 200, kd: 8}}
     - {name: right_foot, target: right_foot, level: 0,
        position: {kp: 2000, kd: 80}, orientation: {kp: 200, kd: 8}}
-    # The pelvis's current pose, held above the hands: with task_base_wrench none it acts
-    # through the priorities only (the hands work in its dynamically consistent null
-    # space, so they do not drag the pelvis); its own force has no joint part.
+    # The pelvis holds the pose it stands in (the actor's pelvis is no target for this
+    # body), above the hands: they reach with the spine and arms without dragging it.
     - {name: pelvis, target: pelvis, level: 1, hold: true,
-       position: {kp: 2000, kd: 100}, orientation: {kp: 500, kd: 40}}
-    - {name: left_hand,  target: left_hand,  level: 2, max_force_N: 30,
-       position: {kp: 300, kd: 25}, orientation: {kp: 5, kd: 0.2}}
-    - {name: right_hand, target: right_hand, level: 2, max_force_N: 30,
-       position: {kp: 300, kd: 25}, orientation: {kp: 5, kd: 0.2}}
+       position: {kp: 300, kd: 60}, orientation: {kp: 60, kd: 12}}
+    - {name: left_hand,  target: left_hand,  level: 2, max_force_N: 10,
+       position: {kp: 300, kd: 25}, orientation: {kp: 0, kd: 0}}
+    - {name: right_hand, target: right_hand, level: 2, max_force_N: 10,
+       position: {kp: 300, kd: 25}, orientation: {kp: 0, kd: 0}}
     - {name: head, target: head, level: 3, orientation: {kp: 10, kd: 0.5}}
-  posture: {enabled: true, kp: 30, kd: 3}
+  # Plain joint torques, not projected: with the feet and the pelvis held, the legs have
+  # no motion left in the tasks' null space and a projected leg posture becomes an
+  # internal force loop through the feet that Bullet's soft contacts turn into chatter.
+  posture: {enabled: true, kp: 30, kd: 3, projected: false}
   guides: []
   balance:
     enabled: true
-    min_normal_N: 30    # each held foot keeps pressing: no fast drop of the body
+    min_normal_N: 40    # each held foot keeps pressing: no fast drop of the body
     support: ellipse
-    margin_m: 0.01
+    margin_m: 0.03      # room ahead of the CoM to brake it
+    brake_time_s: 0.3
+    cfm: 0.001

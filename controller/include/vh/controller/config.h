@@ -83,6 +83,11 @@ struct PostureConfig {
   double kp = 30.0;   ///< [N*m/rad], scaled per joint by effort_limit / max effort limit
   double kd = 3.0;    ///< [N*m*s/rad], same scaling
   std::vector<double> reference;  ///< nj joint angles; empty: the model's neutral pose
+  /// true (default): in the dynamically consistent null space of every task. false: added
+  /// as plain joint torques. With the feet held and a pelvis task, the legs have no motion
+  /// left in that null space and the projected leg posture becomes an internal force loop
+  /// through the glued feet; Bullet's soft contacts turn it into a step-to-step chatter.
+  bool projected = true;
 };
 
 struct BalanceConfig {
@@ -104,6 +109,9 @@ struct BalanceConfig {
   bool contact_rows = true;
   double cop_margin_m = 0.01;   ///< [0, 0.1]
   double min_normal_N = 0.0;    ///< [0, 1e4]
+  /// A foot's normal force may rise at most this much above its free prediction [N]
+  /// (0, 1e4]: the centre-of-pressure rows are not met by pressing the foot down.
+  double normal_slack_N = 20.0;
   double friction = 0.5;        ///< [0.05, 2]
   /// Joint-limit rows: a joint predicted (over the braking horizon) closer than
   /// joint_margin_rad to a position limit gets a row that stops it there, so that the
@@ -113,6 +121,7 @@ struct BalanceConfig {
   double joint_activation_rad = 0.08;  ///< [0, 2]: rows only for joints this close
   /// Constraint force mixing of the LCP (relative to each row's diagonal) [0, 1].
   double cfm = 0.02;
+  double cfm_contact = 1e-4;  ///< the same for the contact-wrench rows [0, 1]
 };
 
 struct SteppingConfig {
