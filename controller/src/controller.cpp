@@ -783,12 +783,12 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
         // Constraint force mixing: W + eps diag(W) is positive definite, so the LCP always
         // has a solution; a row that cannot hold with the others gives way by
         // eps W_ii z_i instead of making the whole problem infeasible.
-        // The contact rows are kept nearly hard (cfm_contact): a foot that rolls breaks the
-        // model every other row relies on.
+        // The balance and contact rows are kept nearly hard (cfm_contact): a foot that rolls
+        // breaks the model every other row relies on; the joint-limit rows give way first.
         for (int i = 0; i < n; ++i) {
           const int row = r0 + i;
-          const bool contact_row = row >= m_com && row < m_com + m_contact;
-          Ml(i, i) += (contact_row ? cfg.balance.cfm_contact : cfg.balance.cfm) * Ml(i, i) + 1e-12;
+          const bool hard_row = row < m_com + m_contact;  // static balance and contacts
+          Ml(i, i) += (hard_row ? cfg.balance.cfm_contact : cfg.balance.cfm) * Ml(i, i) + 1e-12;
         }
         return im.lcp.Solve(Ml, im.qlcp.segment(r0, n), im.zlcp.head(n), im.wlcp.head(n));
       };

@@ -11,9 +11,9 @@ controller:
   # the legs like an external pull at the hand (controller/README.md).
   task_base_wrench: none
   tasks:
-    - {name: left_foot,  target: left_foot,  level: 0,
+    - {name: left_foot,  target: left_foot,  level: 0, hold: true,
        position: {kp: 2000, kd: 80}, orientation: {kp: 200, kd: 8}}
-    - {name: right_foot, target: right_foot, level: 0,
+    - {name: right_foot, target: right_foot, level: 0, hold: true,
        position: {kp: 2000, kd: 80}, orientation: {kp: 200, kd: 8}}
     # The pelvis holds the pose it stands in (the actor's pelvis is no target for this
     # body), above the hands: they reach with the spine and arms without dragging it.
@@ -29,6 +29,9 @@ controller:
   # internal force loop through the feet that Bullet's soft contacts turn into chatter.
   posture: {enabled: true, kp: 30, kd: 3, projected: false}
   guides: []
+  # Stepping off: with stepping on, the avatar fell within 0.6 s of the first stride
+  # (controller/README.md); it now stays where it stands while the actor walks away.
+  stepping: {enabled: false}
   balance:
     enabled: true
     min_normal_N: 40    # each held foot keeps pressing: no fast drop of the body

@@ -115,8 +115,10 @@ struct BalanceConfig {
   double friction = 0.5;        ///< [0.05, 2]
   /// Joint-limit rows: a joint predicted (over the braking horizon) closer than
   /// joint_margin_rad to a position limit gets a row that stops it there, so that the
-  /// simulator's own limit never engages and the controller's model stays true.
-  bool joint_limit_rows = true;
+  /// simulator's own limit never engages and the controller's model stays true. Off by
+  /// default: on a 1.75 m avatar ~40 joints sit near a limit in the neutral pose, and the
+  /// many soft rows fought the contact rows (the avatar fell in drill_guide).
+  bool joint_limit_rows = false;
   double joint_margin_rad = 0.03;      ///< [0, 0.5]
   double joint_activation_rad = 0.08;  ///< [0, 2]: rows only for joints this close
   /// Constraint force mixing of the LCP (relative to each row's diagonal) [0, 1].
