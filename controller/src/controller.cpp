@@ -626,6 +626,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   dg.lcp_status = LcpStatus::kOk;
   dg.lcp_active = false;
   dg.com_xy = com_xy;
+  dg.com_velocity_xy = data.com_velocity.head<2>();
   int npts = 0;
   for (int f = 0; f < 2; ++f) {
     if (!held[f]) continue;
@@ -675,10 +676,17 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     const double tv = h + 2.0 * tb, ta = h + tb;
     if (support_ok) {
       const Eigen::Vector2d xp = predict(im.tau_free, tv, ta);
+      dg.com_predicted_xy = xp;
       int nd = 0;
       if (ellipse) {
-        im.qlcp[0] = ell.Delta(xp);
-        im.Jd.row(0).noalias() = ell.Gradient(xp).transpose() * Jxy;
+        // delta >= 0 (eq. 1) written as d - ||P(x_p - x_c)||_Q >= 0: the same set, but a
+        // row that grows linearly outside the ellipse. The quadratic delta linearised far
+        // outside overstates its slope, and the LCP braked too little, step after step.
+        const Eigen::Vector2d rr = xp - ell.center;
+        const double nq = std::sqrt(std::max(0.0, rr.dot(ell.Q * rr)));
+        im.qlcp[0] = ell.d - nq;
+        if (nq > 1e-12) im.Jd.row(0).noalias() = -(ell.Q * rr / nq).transpose() * Jxy;
+        else im.Jd.row(0).setZero();
         nd = 1;
       } else {
         for (int i = 0; i < poly.num_vertices; ++i) {

@@ -57,6 +57,9 @@ int main(int argc, char** argv) {
   app.add_option("--tthr", tthr, "[N m]")->capture_default_str();
   app.add_option("--vdir", vdir, "directory with the variant's physics.yaml and controller.yaml (a demo run's out/<scenario>/<variant>)")->required();
   app.add_option("--scenario", scen, "scenario directory (clip.bvh, gateway.yaml)")->required();
+  std::string clip_path, gateway_path;
+  app.add_option("--clip", clip_path, "clip (default: <scenario>/clip.bvh)");
+  app.add_option("--gateway", gateway_path, "gateway config (default: <scenario>/gateway.yaml)");
   app.add_option("--duration", duration, "simulated seconds")->capture_default_str();
   app.add_option("--every", every, "print period [s]")->capture_default_str();
   app.add_option("--mode", mode, "0: the clip; 1: hands pushed forward by --off over 1 s")->capture_default_str();
@@ -71,8 +74,10 @@ int main(int argc, char** argv) {
   const auto ccfg = vh::controller::LoadControllerConfig((fs::path(vdir) / "controller.yaml").string());
   auto ctrl = vh::controller::Controller::Create(model, ccfg);
   auto cmd = ctrl->MakeCommand();
-  const auto gcfg = vh::mocap::LoadGatewayConfig((fs::path(scen) / "gateway.yaml").string());
-  vh::mocap::ClipSource src(vh::mocap::LoadClipFile((fs::path(scen) / "clip.bvh").string(), gcfg));
+  if (clip_path.empty()) clip_path = (fs::path(scen) / "clip.bvh").string();
+  if (gateway_path.empty()) gateway_path = (fs::path(scen) / "gateway.yaml").string();
+  const auto gcfg = vh::mocap::LoadGatewayConfig(gateway_path);
+  vh::mocap::ClipSource src(vh::mocap::LoadClipFile(clip_path, gcfg));
   const auto map = gcfg.has_map ? gcfg.map : vh::mocap::GuessTargetMap(src.segment_names());
   vh::mocap::Retargeter rt(map, src.segment_names(), src.reference(), src.first_frame(), src.stature_m());
   const std::size_t ns = src.segment_names().size();
@@ -98,6 +103,7 @@ int main(int argc, char** argv) {
   const int lh = model.RoleLink(vh::manikin::Role::kLeftHand), rh = model.RoleLink(vh::manikin::Role::kRightHand);
   Eigen::Vector3d lh0 = world->LinkPose(lh).translation(), rh0 = world->LinkPose(rh).translation();
   std::array<Eigen::Matrix<double, 6, 1>, 2> prev_w{};
+  std::array<Eigen::Vector3d, 2> Fxy_prev{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   vh::controller::RobotState st;
   vh::controller::TargetSet targets;
   const double h = pcfg.world.step_s;
@@ -144,6 +150,7 @@ int main(int argc, char** argv) {
     st.v = s.v;
     for (auto& f : st.feet) f.num_points = 0;
     double Fz[2] = {0, 0};
+    Eigen::Vector3d Fxy[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
     Eigen::Vector3d cop[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
     int np[2] = {0, 0};
     for (int c = 0; c < s.num_contacts; ++c) {
@@ -157,6 +164,7 @@ int main(int argc, char** argv) {
         const int f = vh::controller::FootOfLink(model, link);
         if (f >= 0) {
           Fz[f] += ct.normal_force_N;
+          Fxy[f] += ct.friction_force_N + ct.normal_force_N * ct.normal;
           cop[f] += ct.normal_force_N * ct.point;
           ++np[f];
         }
@@ -168,6 +176,8 @@ int main(int argc, char** argv) {
                   cmd.diag.lcp_contact_rows, cmd.diag.lcp_limit_rows, cmd.diag.lcp_iterations, cmd.diag.lcp_fallback ? 1 : 0,
                   vh::controller::ToString(cmd.diag.lcp_status), cmd.diag.lcp_residual, cmd.diag.delta, cmd.diag.delta_next,
                   cmd.diag.delta_next_free, cmd.diag.d);
+    if (k % pe == 0)
+      std::printf("      com x %.4f v %.4f pred %.4f | Fx L %.1f (%.1f) R %.1f (%.1f)\n", cmd.diag.com_xy.x(), cmd.diag.com_velocity_xy.x(), cmd.diag.com_predicted_xy.x(), Fxy_prev[0].x(), prev_w[0][0], Fxy_prev[1].x(), prev_w[1][0]);
     if (k % pe == 0) {
       const auto& d = cmd.diag;
       double taumax = 0;
@@ -195,6 +205,8 @@ int main(int argc, char** argv) {
       }
     }
     prev_w = cmd.diag.foot_wrench;
+    Fxy_prev[0] = Fxy[0];
+    Fxy_prev[1] = Fxy[1];
     world->Step(cmd.tau);
   }
   return 0;

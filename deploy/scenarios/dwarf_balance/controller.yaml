@@ -19,9 +19,9 @@ controller:
     # body), above the hands: they reach with the spine and arms without dragging it.
     - {name: pelvis, target: pelvis, level: 1, hold: true,
        position: {kp: 300, kd: 60}, orientation: {kp: 60, kd: 12}}
-    - {name: left_hand,  target: left_hand,  level: 2, max_force_N: 10,
+    - {name: left_hand,  target: left_hand,  level: 2, max_force_N: 20,
        position: {kp: 300, kd: 25}, orientation: {kp: 0, kd: 0}}
-    - {name: right_hand, target: right_hand, level: 2, max_force_N: 10,
+    - {name: right_hand, target: right_hand, level: 2, max_force_N: 20,
        position: {kp: 300, kd: 25}, orientation: {kp: 0, kd: 0}}
     - {name: head, target: head, level: 3, orientation: {kp: 10, kd: 0.5}}
   # Plain joint torques, not projected: with the feet and the pelvis held, the legs have

@@ -113,6 +113,9 @@ struct Diagnostics {
   double delta_next_free = 0.0;   ///< one step ahead, without the LCP torque
   double d = 0.0;                 ///< ellipse semi-minor axis [m]
   Eigen::Vector2d com_xy = Eigen::Vector2d::Zero();
+  Eigen::Vector2d com_velocity_xy = Eigen::Vector2d::Zero();
+  /// CoM over the braking horizon under the free torques (the static-balance rows' point).
+  Eigen::Vector2d com_predicted_xy = Eigen::Vector2d::Zero();
   int lcp_size = 0;
   LcpStatus lcp_status = LcpStatus::kOk;
   int lcp_iterations = 0;
