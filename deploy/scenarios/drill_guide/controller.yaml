@@ -7,6 +7,10 @@ node:
 controller:
   step_s: 0.001
   gravity_compensation: true
+  # The guides' stiffness is capped by the lightest axis of the hand (its roll); at the
+  # default 0.1 the fixed-orientation guide held the drill (whose weight is not in the
+  # model) 1.6 deg off its axis. 1.0 is still inside the discrete-time bound (<= 4).
+  stiffness_limit: 1.0
   # Task forces as joint torques only: their base part would be pushed off the ground by
   # the legs like an external pull at the hand (controller/README.md).
   task_base_wrench: none
@@ -39,7 +43,7 @@ controller:
       active: false            # switched on at t = 2.6 s by the scenario (probe guide_events)
       fade_s: 0.5
       position: {type: line, point: [0.90, -0.20, 1.30], direction: [1, 0, 0], kp: 3000, kd: 60}
-      orientation: {type: fixed, rpy: [0, 0, 0], kp: 300, kd: 10}
+      orientation: {type: fixed, rpy: [0, 0, 0], kp: 2000, kd: 30}   # stiff: the drill's weight is not in the model
     # Lamp: its axis (the left hand's -z) aimed at the hole; its 3 positional DoF left to
     # the actor.
     - name: lamp
