@@ -46,8 +46,14 @@ TaskWrench EvaluateTask(const TaskConfig& t, const FrameState& x, const FrameSta
   TaskWrench out;
   if (t.position) {
     const Eigen::Vector3d e = tg.p - x.p;
+    // The target's velocity feeds the damper in the proportion the spring is not saturated
+    // (1 within reach, f_max / |K e| beyond): a target out of reach that moves (an actor
+    // walking away, a tall actor's fast reach) does not drag the avatar through kd v_target,
+    // which max_force_N did not bound. Continuous, and the damper on -v stays whole.
+    const double ke = t.pos.kp.cwiseProduct(e).norm();
+    const double s_ff = (t.max_force_N > 0.0 && ke > t.max_force_N) ? t.max_force_N / ke : 1.0;
     out.wrench.head<3>() = SaturatedSpring(t.pos.kp.asDiagonal(), e, t.max_force_N, &out.energy_J) +
-                           t.pos.kd.cwiseProduct(tg.v - x.v);
+                           t.pos.kd.cwiseProduct(s_ff * tg.v - x.v);
     out.dissipation_W += x.v.dot(t.pos.kd.cwiseProduct(x.v));
     out.free_error = e;
     out.position_error_m = e.norm();
