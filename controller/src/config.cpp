@@ -385,7 +385,8 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
   if (auto b = n["balance"]) {
     CheckKeys(c, b, "balance", {"enabled", "support", "margin_m", "brake_time_s", "activation_m",
                                 "contact_rows", "cop_margin_m", "min_normal_N", "friction",
-                                "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "cfm", "cfm_contact", "normal_slack_N"});
+                                "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "cfm", "cfm_contact", "normal_slack_N",
+                                "above_level", "priority_over_tasks"});
     cfg.balance.enabled = GetB(c, b["enabled"], "balance.enabled", true);
     const std::string sup = GetS(c, b["support"], "balance.support", "ellipse");
     if (sup == "ellipse") cfg.balance.support = BalanceConfig::Support::kEllipse;
@@ -401,6 +402,8 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     cfg.balance.joint_limit_rows = GetB(c, b["joint_limit_rows"], "balance.joint_limit_rows", cfg.balance.joint_limit_rows);
     cfg.balance.joint_margin_rad = GetD(c, b["joint_margin_rad"], "balance.joint_margin_rad", cfg.balance.joint_margin_rad, 0, 0.5);
     cfg.balance.cfm = GetD(c, b["cfm"], "balance.cfm", cfg.balance.cfm, 0, 1);
+    cfg.balance.above_level = static_cast<int>(GetD(c, b["above_level"], "balance.above_level", cfg.balance.above_level, 0, 15));
+    cfg.balance.priority_over_tasks = GetB(c, b["priority_over_tasks"], "balance.priority_over_tasks", cfg.balance.priority_over_tasks);
     cfg.balance.normal_slack_N = GetD(c, b["normal_slack_N"], "balance.normal_slack_N", cfg.balance.normal_slack_N, 1e-3, 1e4);
     cfg.balance.cfm_contact = GetD(c, b["cfm_contact"], "balance.cfm_contact", cfg.balance.cfm_contact, 0, 1);
     cfg.balance.joint_activation_rad = GetD(c, b["joint_activation_rad"], "balance.joint_activation_rad", cfg.balance.joint_activation_rad, 0, 2);

@@ -75,7 +75,10 @@ struct Controller::Impl {
   Eigen::LLT<MatrixXd> llt;
   MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, Mlcp;
   VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gamma_lcp, gvec, tau_free,
-      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, lam, tmp_nj, tau_task, gamma_pass_j, gamma_hier_j;
+      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, lam, tmp_nj, tau_task, gamma_pass_j, gamma_hier_j, gamma_low_pass,
+      gamma_low_hier, tau_low, tau_shift, yact;
+  MatrixXd RA, Gact;  // active rows of the first LCP pass and R_A W R_A^T
+  Eigen::VectorXi act;
   MatrixXd R;  // LCP rows in joint-torque space (kMaxLcpRows x nj)
   MatrixXd RW;  // R W (W = lcp_weight)
   VectorXd lcp_weight;  // joint weights of the constraint torque: (effort limit / max)^2
@@ -110,6 +113,10 @@ struct Controller::Impl {
     lcp = LcpSolver(max_lcp_rows);
     R.setZero(max_lcp_rows, nj);
     RW.setZero(max_lcp_rows, nj);
+    RA.setZero(max_lcp_rows, nj);
+    Gact.setZero(max_lcp_rows, max_lcp_rows);
+    yact.setZero(max_lcp_rows);
+    act.setZero(max_lcp_rows);
     lcp_weight.setOnes(nj);
     {
       const auto& lim = model.effort_limits();
@@ -126,9 +133,9 @@ struct Controller::Impl {
     lam.setZero(12);
     c.setZero(nv);
     F_all.setZero(max_rows);
-    for (VectorXd* v : {&gamma_pass_j, &gamma_hier_j, &gamma_pass, &gamma_hier, &gamma_free, &gamma_lcp, &gvec, &gen, &vdot, &tmp_nv})
+    for (VectorXd* v : {&gamma_low_pass, &gamma_low_hier, &gamma_pass_j, &gamma_hier_j, &gamma_pass, &gamma_hier, &gamma_free, &gamma_lcp, &gvec, &gen, &vdot, &tmp_nv})
       v->setZero(nv);
-    for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp, &tmp_nj, &tau_task}) v->setZero(nj);
+    for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp, &tmp_nj, &tau_task, &tau_low, &tau_shift}) v->setZero(nj);
     qlcp.setZero(max_lcp_rows);
     zlcp.setZero(max_lcp_rows);
     wlcp.setZero(max_lcp_rows);
@@ -559,6 +566,8 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   im.level_row_start[num_levels] = rows;
   dg.damped_rows = rows > 0 ? im.projector.Compute(im.J_all.topRows(rows), im.A, cfg.damping) : 0;
   im.gamma_hier.setZero();
+  im.gamma_low_pass.setZero();
+  im.gamma_low_hier.setZero();
   for (int oi = 0; oi < static_cast<int>(im.order.size()); ++oi) {
     // Task by task (the projection is linear). task_base_wrench none: a hand/head/tool
     // task's force acts through its joints only, [0; J_j^T F], and the projection then adds
@@ -571,9 +580,12 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     const int r0 = im.level_row_start[level_of_task[ti]];
     im.gvec.noalias() = im.J_all.middleRows(r, n).transpose() * im.F_all.segment(r, n);
     if (!im.tasks[ti].realise_base) im.gvec.head<6>().setZero();
+    const bool low = im.tasks[ti].cfg.level > cfg.balance.above_level;
     im.gamma_pass += im.gvec;
+    if (low) im.gamma_low_pass += im.gvec;
     im.projector.Project(r0, im.gvec);
     im.gamma_hier += im.gvec;
+    if (low) im.gamma_low_hier += im.gvec;
   }
   // Posture, last: joint-space spring-damper in the null space of every task.
   {
@@ -588,8 +600,10 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
       dissipation += im.posture_kd[i] * vj[i] * vj[i];
     }
     im.gamma_pass += im.gvec;
+    im.gamma_low_pass += im.gvec;
     if (cfg.posture.projected) im.projector.Project(rows, im.gvec);
     im.gamma_hier += im.gvec;
+    im.gamma_low_hier += im.gvec;
   }
   // Passivity guard: the projections' extra power p_x = v^T (Gamma_hier - Gamma_pass) is
   // paid from the dampers' dissipation and the tank; beyond that it is scaled down.
@@ -614,6 +628,11 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   // ---- realisation through the feet and the free prediction --------------------------------
   im.Realise(im.gamma_free, im.tau_free);
   im.tau_free += im.tau_task;
+  // The share of the tasks below the balance (levels > balance.above_level, and the
+  // posture), realised the same way (Realise is linear).
+  im.gamma_low_hier -= im.gamma_low_pass;
+  im.gamma_low_pass += alpha * im.gamma_low_hier;
+  im.Realise(im.gamma_low_pass, im.tau_low);
   im.gamma_free.tail(nj) += im.tau_task;
   StepStatus status = nc > 0 ? StepStatus::kOk : StepStatus::kNoSupport;
 
@@ -809,6 +828,40 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
         n = m - m_com;
         r = solve(r0, n);
         dg.lcp_fallback = true;
+      }
+      // Balance above the lower tasks (paper: feet > balance > hands): the rows active in
+      // this first pass are taken out of the lower tasks' torques, tau_low - W R_A^T
+      // (R_A W R_A^T)^-1 R_A tau_low, so the hands cannot push the quantities the balance
+      // holds, and the LCP is solved again on what is left. Without it the LCP had to
+      // out-push a hand dragging the CoM over a saturated toe, and gave way.
+      dg.lcp_reprojected = false;
+      if (r.status == LcpStatus::kOk && cfg.balance.priority_over_tasks) {
+        int na = 0;
+        for (int i = 0; i < n; ++i)
+          if (im.zlcp[i] > 0.0) im.act[na++] = r0 + i;
+        if (na > 0) {
+          for (int a = 0; a < na; ++a) im.RA.row(a) = im.R.row(im.act[a]);
+          auto RAa = im.RA.topRows(na);
+          auto G = im.Gact.topLeftCorner(na, na);
+          G.noalias() = RAa * im.lcp_weight.asDiagonal() * RAa.transpose();
+          auto y = im.yact.head(na);
+          y.noalias() = RAa * im.tau_low;
+          DampedCholesky(G, cfg.damping, G.diagonal().maxCoeff());
+          G.triangularView<Eigen::Lower>().solveInPlace(y);
+          G.transpose().triangularView<Eigen::Upper>().solveInPlace(y);
+          im.tau_shift.noalias() = -(im.lcp_weight.asDiagonal() * (RAa.transpose() * y));
+          im.tau_free += im.tau_shift;
+          for (int i = 0; i < m; ++i) im.qlcp[i] += im.R.row(i).dot(im.tau_shift);
+          const LcpResult r2 = solve(r0, n);
+          if (r2.status == LcpStatus::kOk) {
+            r = r2;
+            dg.lcp_reprojected = true;
+          } else {
+            im.tau_free -= im.tau_shift;  // keep the first pass
+            for (int i = 0; i < m; ++i) im.qlcp[i] -= im.R.row(i).dot(im.tau_shift);
+            solve(r0, n);
+          }
+        }
       }
       dg.lcp_status = r.status;
       dg.lcp_iterations = r.pivots;

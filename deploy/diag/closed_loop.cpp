@@ -172,8 +172,8 @@ int main(int argc, char** argv) {
     }
     const auto stc = ctrl->Step(st, targets, &cmd);
     if (k % pe == 0)
-      std::printf("      lcp m=%d contact=%d limit=%d it=%d fb=%d st=%s res=%.1e  delta %.3e next %.3e next_free %.3e d %.3f\n", cmd.diag.lcp_size,
-                  cmd.diag.lcp_contact_rows, cmd.diag.lcp_limit_rows, cmd.diag.lcp_iterations, cmd.diag.lcp_fallback ? 1 : 0,
+      std::printf("      lcp m=%d contact=%d limit=%d it=%d fb=%d rp=%d st=%s res=%.1e  delta %.3e next %.3e next_free %.3e d %.3f\n", cmd.diag.lcp_size,
+                  cmd.diag.lcp_contact_rows, cmd.diag.lcp_limit_rows, cmd.diag.lcp_iterations, cmd.diag.lcp_fallback ? 1 : 0, cmd.diag.lcp_reprojected ? 1 : 0,
                   vh::controller::ToString(cmd.diag.lcp_status), cmd.diag.lcp_residual, cmd.diag.delta, cmd.diag.delta_next,
                   cmd.diag.delta_next_free, cmd.diag.d);
     if (k % pe == 0)

@@ -124,6 +124,12 @@ struct BalanceConfig {
   /// Constraint force mixing of the LCP (relative to each row's diagonal) [0, 1].
   double cfm = 0.02;
   double cfm_contact = 1e-4;  ///< the same for the contact-wrench rows [0, 1]
+  /// The balance sits between level above_level and the next: tasks of higher levels
+  /// (and the posture) are "lower" tasks. With priority_over_tasks, the rows the LCP finds
+  /// active are removed from the lower tasks' torques and the LCP is solved again, so the
+  /// lower tasks cannot push what the balance holds (paper: feet > balance > hands).
+  int above_level = 1;
+  bool priority_over_tasks = true;
 };
 
 struct SteppingConfig {

@@ -125,6 +125,7 @@ struct Diagnostics {
   int lcp_contact_rows = 0;       ///< of lcp_size: rows on the feet's ground wrenches
   int lcp_limit_rows = 0;         ///< of lcp_size: joint-limit rows
   bool lcp_fallback = false;      ///< the full LCP failed; solved with the contact rows only
+  bool lcp_reprojected = false;   ///< lower tasks taken out of the active rows (second pass)
   // Feet.
   std::array<bool, 2> foot_support{};  ///< held by the controller this step
   /// Ground wrench on each held foot predicted for the torques sent (constrained
