@@ -842,14 +842,17 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
         if (na > 0) {
           for (int a = 0; a < na; ++a) im.RA.row(a) = im.R.row(im.act[a]);
           auto RAa = im.RA.topRows(na);
+          auto RAW = im.RW.topRows(na);  // overwritten by the next solve anyway
+          RAW = RAa * im.lcp_weight.asDiagonal();
           auto G = im.Gact.topLeftCorner(na, na);
-          G.noalias() = RAa * im.lcp_weight.asDiagonal() * RAa.transpose();
+          G.noalias() = RAW * RAa.transpose();
           auto y = im.yact.head(na);
           y.noalias() = RAa * im.tau_low;
           DampedCholesky(G, cfg.damping, G.diagonal().maxCoeff());
           G.triangularView<Eigen::Lower>().solveInPlace(y);
           G.transpose().triangularView<Eigen::Upper>().solveInPlace(y);
-          im.tau_shift.noalias() = -(im.lcp_weight.asDiagonal() * (RAa.transpose() * y));
+          im.tau_shift.noalias() = RAW.transpose() * y;
+          im.tau_shift = -im.tau_shift;
           im.tau_free += im.tau_shift;
           for (int i = 0; i < m; ++i) im.qlcp[i] += im.R.row(i).dot(im.tau_shift);
           const LcpResult r2 = solve(r0, n);
