@@ -291,6 +291,9 @@ def main():
     ap.add_argument("--no-checks", action="store_true",
                     help="exit 0 when every run went to its end, whatever the acceptance numbers")
     ap.add_argument("--summary-name", default="summary.md", help="file name of the summary in --out")
+    ap.add_argument("--assert", dest="asserts", action="append", default=[], metavar="TEXT",
+                    help="only the checks whose 'variant: label' contains TEXT decide the exit code "
+                         "(repeatable; the others are still evaluated and printed)")
     args = ap.parse_args()
     if args.list:
         for n in ALL:
@@ -345,7 +348,8 @@ def main():
                 log(f"{name}/{variant['name']}: FAILED: {res['_failed']}")
         pngs = [] if args.no_plots else plot(sc, results, out_dir)
         for what, val, crit, ok in check(sc, results):
-            if not args.no_checks or what.endswith(": run"):
+            asserted = not args.asserts or any(a in what for a in args.asserts)
+            if (not args.no_checks and asserted) or what.endswith(": run"):
                 any_fail |= not ok
             all_rows.append((name, what, fmt(val), crit, ok))
         for v, res in results.items():
