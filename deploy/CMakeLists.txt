@@ -22,16 +22,23 @@ if(TARGET vh::bus AND TARGET vh::manikin)
   target_link_libraries(vh-scenario-probe PRIVATE vh::bus vh::manikin CLI11::CLI11 nlohmann_json::nlohmann_json yaml-cpp)
 endif()
 
+# In-process glue of the cores (deploy/inproc/README.md): the benchmark, the diagnostic and
+# the closed-loop tests share it.
+if(TARGET vh::physics AND TARGET vh::controller AND TARGET vh_mocap_io)
+  add_library(vh_inproc STATIC inproc/src/cosim.cpp)
+  add_library(vh::inproc ALIAS vh_inproc)
+  target_include_directories(vh_inproc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inproc/include)
+  target_link_libraries(vh_inproc PUBLIC vh::controller vh::physics vh_mocap_io vh::mocap vh::manikin)
+endif()
+
 # Co-simulation benchmark (issue 8): the same cores distributed over DDS and in one process.
 if(VH_WITH_BENCHMARKS AND TARGET vh::physics_node AND TARGET vh::controller AND TARGET vh_mocap_io)
   add_executable(vh-bench-cosim bench/cosim.cpp)
-  target_link_libraries(vh-bench-cosim PRIVATE vh::physics_node vh::physics vh::controller vh_mocap_io vh::mocap
-                        vh::manikin CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_link_libraries(vh-bench-cosim PRIVATE vh::inproc vh::physics_node CLI11::CLI11 nlohmann_json::nlohmann_json)
   target_compile_definitions(vh-bench-cosim PRIVATE VH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
 # Closed-loop diagnostic for developers (deploy/diag/closed_loop.cpp).
 if(TARGET vh::physics_node AND TARGET vh::controller AND TARGET vh_mocap_io)
   add_executable(vh-diag-closed-loop diag/closed_loop.cpp)
-  target_link_libraries(vh-diag-closed-loop PRIVATE vh::physics_node vh::physics vh::controller vh_mocap_io vh::mocap
-                        vh::manikin CLI11::CLI11)
+  target_link_libraries(vh-diag-closed-loop PRIVATE vh::inproc vh::physics_node CLI11::CLI11)
 endif()

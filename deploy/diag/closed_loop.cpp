@@ -17,33 +17,13 @@
 #include "vh/controller/contacts.h"
 #include "vh/controller/controller.h"
 #include "vh/manikin/model.h"
-#include "vh/mocap/load.h"
-#include "vh/mocap/source.h"
-#include "vh/mocap/targets.h"
+#include "vh/inproc/cosim.h"
 #include "vh/physics/config.h"
 #include "vh/physics/node.h"
 #include "vh/physics/world.h"
 
 namespace fs = std::filesystem;
 using vh::controller::TargetRole;
-
-static TargetRole CoreRole(vh::mocap::Role r, bool* ok) {
-  using M = vh::mocap::Role;
-  using C = vh::controller::TargetRole;
-  *ok = true;
-  switch (r) {
-    case M::kPelvis: return C::kPelvis;
-    case M::kTorso: return C::kTorso;
-    case M::kHead: return C::kHead;
-    case M::kLeftHand: return C::kLeftHand;
-    case M::kRightHand: return C::kRightHand;
-    case M::kLeftFoot: return C::kLeftFoot;
-    case M::kRightFoot: return C::kRightFoot;
-    case M::kLeftTool: return C::kLeftTool;
-    case M::kRightTool: return C::kRightTool;
-    default: *ok = false; return C::kPelvis;
-  }
-}
 
 int main(int argc, char** argv) {
   CLI::App app{"vh-diag-closed-loop: in-process closed-loop diagnostic of a scenario variant (see the header of deploy/diag/closed_loop.cpp)"};
@@ -76,29 +56,14 @@ int main(int argc, char** argv) {
   auto cmd = ctrl->MakeCommand();
   if (clip_path.empty()) clip_path = (fs::path(scen) / "clip.bvh").string();
   if (gateway_path.empty()) gateway_path = (fs::path(scen) / "gateway.yaml").string();
-  const auto gcfg = vh::mocap::LoadGatewayConfig(gateway_path);
-  vh::mocap::ClipSource src(vh::mocap::LoadClipFile(clip_path, gcfg));
-  const auto map = gcfg.has_map ? gcfg.map : vh::mocap::GuessTargetMap(src.segment_names());
-  vh::mocap::Retargeter rt(map, src.segment_names(), src.reference(), src.first_frame(), src.stature_m());
-  const std::size_t ns = src.segment_names().size();
-  std::vector<vh::mocap::SegmentPose> now(ns), before(ns);
+  vh::inproc::ClipTargets clip(clip_path, gateway_path);
   vh::mocap::TargetSet mts;
-  const double hsrc = 1.0 / src.rate_hz();
-  auto keep = [&](TargetRole r) {
-    if (roles == "all") return true;
-    const char* n = "";
-    switch (r) {
-      case TargetRole::kPelvis: n = "pelvis"; break;
-      case TargetRole::kTorso: n = "torso"; break;
-      case TargetRole::kHead: n = "head"; break;
-      case TargetRole::kLeftHand: n = "lh"; break;
-      case TargetRole::kRightHand: n = "rh"; break;
-      case TargetRole::kLeftFoot: n = "lf"; break;
-      case TargetRole::kRightFoot: n = "rf"; break;
-      default: n = "tool"; break;
-    }
-    return ("," + roles + ",").find("," + std::string(n) + ",") != std::string::npos;
-  };
+  vh::inproc::RoleMask keep = vh::inproc::AllRoles();
+  if (roles != "all") {
+    const char* names[] = {"pelvis", "torso", "head", "lh", "rh", "lf", "rf", "tool", "tool"};
+    for (int r = 0; r < vh::controller::kNumTargetRoles; ++r)
+      keep[r] = ("," + roles + ",").find("," + std::string(names[r]) + ",") != std::string::npos;
+  }
   const int feet[2] = {model.Foot(vh::manikin::Role::kLeftFoot).link, model.Foot(vh::manikin::Role::kRightFoot).link};
   const int lh = model.RoleLink(vh::manikin::Role::kLeftHand), rh = model.RoleLink(vh::manikin::Role::kRightHand);
   Eigen::Vector3d lh0 = world->LinkPose(lh).translation(), rh0 = world->LinkPose(rh).translation();
@@ -114,25 +79,9 @@ int main(int argc, char** argv) {
   for (int k = 0; k < steps; ++k) {
     const auto& s = world->state();
     const double t = s.time_s;
-    const double tc = std::min(t, src.duration_s());
-    src.SampleAt(tc, now.data());
-    src.SampleAt(std::max(0.0, tc - hsrc), before.data());
-    rt.ApplyWithTwist(now.data(), before.data(), tc >= hsrc ? hsrc : 0.0, &mts);
-    for (auto& tg : targets.by_role) tg.valid = false;
     if (mode == 0) {
-      for (int i = 0; i < mts.count; ++i) {
-        const auto& m = mts.targets[static_cast<std::size_t>(i)];
-        bool ok = false;
-        const auto role = CoreRole(m.role, &ok);
-        if (!ok || m.confidence <= 0 || !keep(role)) continue;
-        auto& o = targets[role];
-        o.valid = true;
-        o.X_world.setIdentity();
-        o.X_world.translation() = m.p_world;
-        o.X_world.linear() = m.q_world.normalized().toRotationMatrix();
-        o.linear_velocity = m.v_world;
-        o.angular_velocity = m.w_world;
-      }
+      clip.At(t, &mts);
+      vh::inproc::ToControllerTargets(mts, keep, &targets);
     } else {
       const double a = std::min(1.0, t / 1.0);
       for (int f = 0; f < 2; ++f) {
@@ -144,11 +93,7 @@ int main(int argc, char** argv) {
         o.angular_velocity.setZero();
       }
     }
-    st.step = s.step;
-    st.time_s = t;
-    st.q = s.q;
-    st.v = s.v;
-    for (auto& f : st.feet) f.num_points = 0;
+    vh::inproc::ToRobotState(model, s, &st);
     double Fz[2] = {0, 0};
     Eigen::Vector3d Fxy[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
     Eigen::Vector3d cop[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
@@ -157,8 +102,6 @@ int main(int argc, char** argv) {
       const auto& ct = s.contacts[static_cast<std::size_t>(c)];
       const bool a_link = ct.body_a >= 0 && ct.body_a < model.num_links();
       const bool b_link = ct.body_b >= 0 && ct.body_b < model.num_links();
-      if (a_link && !b_link) vh::controller::AddFootContact(model, ct.body_a, ct.point, &st);
-      if (b_link && !a_link) vh::controller::AddFootContact(model, ct.body_b, ct.point, &st);
       const int link = a_link && !b_link ? ct.body_a : -1;
       if (link >= 0) {
         const int f = vh::controller::FootOfLink(model, link);
