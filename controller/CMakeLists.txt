@@ -13,6 +13,9 @@ vh_test(controller_math_test SOURCES test/math_test.cpp LIBS vh::controller vh::
         LABELS controller TIMEOUT 120)
 vh_test(controller_test SOURCES test/controller_test.cpp LIBS vh::controller vh::alloc_counter
         LABELS controller TIMEOUT 300)
+# The LCP's contact-wrench and joint-limit rows against a dense KKT oracle; their config keys.
+vh_test(controller_lcp_rows_test SOURCES test/lcp_rows_test.cpp LIBS vh::controller
+        LABELS controller TIMEOUT 60)
 # The same core compiled with EIGEN_RUNTIME_NO_MALLOC: Eigen itself asserts that Step()
 # never allocates (complements the operator-new counter of vh::alloc_counter).
 add_library(vh_controller_nomalloc STATIC

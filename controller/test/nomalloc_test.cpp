@@ -51,5 +51,87 @@ TEST(RealTime, StepAllocatesNothingUnderEigenNoMalloc) {
   }
 }
 
+// The same with the contact-wrench rows and the joint-limit rows both present and binding:
+// a far hand target (its base part through the feet) rolls the feet without the rows, and
+// an elbow moves fast toward its lower limit.
+TEST(RealTime, StepWithContactAndJointLimitRowsAllocatesNothing) {
+  const manikin::Model model = testing::MakeManikin(1.2, 25.0);
+  manikin::Data data(model);
+  ControllerConfig cfg = ControllerConfig::Defaults();
+  cfg.stepping.enabled = false;
+  cfg.balance.contact_rows = true;
+  cfg.balance.joint_limit_rows = true;
+  cfg.balance.min_normal_N = 10.0;
+  cfg.task_base_wrench = ControllerConfig::TaskBaseWrench::kContacts;
+  cfg.tasks[3].max_force_N = 40.0;
+  RobotState s;
+  s.q = model.NeutralConfiguration();
+  s.v = Eigen::VectorXd::Zero(model.nv());
+  int elbow = -1;
+  for (int j = 0; j < model.nj(); ++j)
+    if (model.joint_names()[j].find("r_elbow") != std::string::npos && elbow < 0) elbow = j;
+  ASSERT_GE(elbow, 0);
+  s.q[7 + elbow] = model.lower_limits()[elbow] + 0.06;
+  s.v[6 + elbow] = -1.5;
+  manikin::ComputeAll(model, data, s.q, s.v);
+  testing::FeetOnFloor(model, data, &s);
+  TargetSet t;
+  t[TargetRole::kRightHand].valid = true;
+  t[TargetRole::kRightHand].X_world = data.X_world_link[model.RoleLink(manikin::Role::kRightHand)];
+  t[TargetRole::kRightHand].X_world.translation() += Eigen::Vector3d(0.6, -0.1, 0.0);
+  // Shrunk sole boxes (sole frame), and how far a centre of pressure leaves them.
+  std::array<Eigen::Vector4d, 2> box;
+  for (int f = 0; f < 2; ++f) {
+    const auto& c = model.Foot(f == 0 ? manikin::Role::kLeftFoot : manikin::Role::kRightFoot).corners_sole;
+    box[f] = Eigen::Vector4d(1e9, -1e9, 1e9, -1e9);
+    for (const auto& p : c) {
+      box[f] = Eigen::Vector4d(std::min(box[f][0], p.x()), std::max(box[f][1], p.x()),
+                               std::min(box[f][2], p.y()), std::max(box[f][3], p.y()));
+    }
+    box[f] += Eigen::Vector4d(1, -1, 1, -1) * cfg.balance.cop_margin_m;
+  }
+  auto outside = [&](const Diagnostics& d) {
+    double o = -1e9;
+    for (int f = 0; f < 2; ++f) {
+      const auto& w = d.foot_wrench[f];
+      const double cx = -w[4] / w[2], cy = w[3] / w[2];
+      o = std::max({o, box[f][0] - cx, cx - box[f][1], box[f][2] - cy, cy - box[f][3]});
+    }
+    return o;
+  };
+  {
+    ControllerConfig off = cfg;
+    off.balance.contact_rows = false;
+    auto ctl = Controller::Create(model, off);
+    CommandOut out = ctl->MakeCommand();
+    ctl->Step(s, t, &out);
+    ASSERT_GT(outside(out.diag), 0.005) << "the state must need the contact rows";
+  }
+  auto ctl = Controller::Create(model, cfg);
+  CommandOut out = ctl->MakeCommand();
+  ctl->Step(s, t, &out);  // warm-up (held targets initialised)
+  vh::testing::AllocationScope scope;
+  Eigen::internal::set_is_malloc_allowed(false);
+  int with_contact = 0, with_limits = 0, ok = 0;
+  double worst_outside = -1e9;
+  for (int k = 0; k < 30; ++k) {
+    s.feet[1].num_points = (k % 10 == 9) ? 0 : 4;  // one foot down now and then
+    const StepStatus st = ctl->Step(s, t, &out);
+    with_contact += out.diag.lcp_contact_rows > 0 && out.diag.lcp_active;
+    with_limits += out.diag.lcp_limit_rows > 0;
+    if (st == StepStatus::kOk && s.feet[1].num_points > 0) {
+      ++ok;
+      worst_outside = std::max(worst_outside, outside(out.diag));
+    }
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_EQ(scope.Count(), 0u);
+  EXPECT_EQ(with_contact, 30);
+  EXPECT_EQ(with_limits, 30);
+  EXPECT_GT(ok, 0);
+  // The rows did bind: the centres of pressure are back inside (CFM give below 1 mm).
+  EXPECT_LT(worst_outside, 1e-3);
+}
+
 }  // namespace
 }  // namespace vh::controller
