@@ -23,8 +23,12 @@ controller:
   damping_limit: 0.4        # d <= 0.4 m_eff / h
   moment_length_m: 0.02     # contact wrench split: foot moments weighted by 1/L^2
   damping: {ratio_threshold: 1.0e-3, max_damping: 1.0e-2}   # damped priorities
-  # Tasks: level 0 = highest. Balance is the unilateral constraint right after level 0;
-  # the posture acts last, in the null space of every task.
+  # contacts (DESIGN): every task force's base part J_b^T F is realised through the feet;
+  # none: hand, head and tool task forces act through their joints only (the scenarios).
+  task_base_wrench: contacts
+  # Tasks: level 0 = highest. Balance is the unilateral constraint after level
+  # balance.above_level; the posture acts last. A task with hold: true ignores its target
+  # role and holds the pose it had at the first step.
   tasks:
     - {name: left_foot,  target: left_foot,  level: 0,
        position: {kp: 2000, kd: 80}, orientation: {kp: 200, kd: 8}}
@@ -37,7 +41,8 @@ controller:
        frame: {xyz: [0.12, 0.0, -0.03], rpy: [0, 0, 0]},
        position: {kp: 300, kd: 25}, orientation: {kp: 5, kd: 0.2}}
     - {name: head, target: head, level: 3, orientation: {kp: 10, kd: 0.5}}
-  posture: {enabled: true, kp: 30, kd: 3}
+  # projected: false adds the posture as plain joint torques (the scenarios, see README).
+  posture: {enabled: true, kp: 30, kd: 3, projected: true}
   guides:
     # Drill (paper section 4): position on the drilling axis, orientation fixed: one DoF
     # (along the axis) is left to the actor.
@@ -60,6 +65,19 @@ controller:
     margin_m: 0.01
     brake_time_s: 0.05      # 0: DESIGN's one-step prediction; > 0: braking barrier
     activation_m: 0.05      # polygon: edges closer than this enter the LCP
+    # Beyond the paper (controller/README.md): rows on each held foot's ground wrench.
+    contact_rows: true
+    cop_margin_m: 0.01      # centre of pressure kept this far inside the sole [0, 0.1]
+    min_normal_N: 0.0       # each held foot presses at least this [0, 1e4]
+    normal_slack_N: 20.0    # ... and at most this above its free prediction [1e-3, 1e4]
+    friction: 0.5           # friction pyramid coefficient [0.05, 2]
+    joint_limit_rows: false # rows that stop joints short of their limits
+    joint_margin_rad: 0.03  # [0, 0.5]
+    joint_activation_rad: 0.08  # [0, 2]
+    cfm: 0.02               # constraint force mixing of the joint-limit rows [0, 1]
+    cfm_contact: 0.0001     # ... of the balance and contact rows [0, 1]
+    above_level: 1          # tasks of higher levels (and the posture) are below the balance
+    priority_over_tasks: true   # active rows are taken out of the lower tasks' torques
   stepping: {enabled: true, lift_height_m: 0.05, lift_speed_mps: 0.0, land_height_m: 0.02,
              single_support_margin_m: 0.02}
   exo: {task: drill, joints: [r_shoulder_flexion, r_shoulder_abduction, r_elbow_flexion], gain: 1.0}

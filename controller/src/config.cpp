@@ -232,6 +232,10 @@ void Validate(const ControllerConfig& c) {
   if (!(b.friction >= 0.05 && b.friction <= 2)) Fail(s, "balance.friction", "out of range [0.05, 2]");
   if (!(b.joint_margin_rad >= 0 && b.joint_margin_rad <= 0.5)) Fail(s, "balance.joint_margin_rad", "out of range [0, 0.5]");
   if (!(b.joint_activation_rad >= 0 && b.joint_activation_rad <= 2)) Fail(s, "balance.joint_activation_rad", "out of range [0, 2]");
+  if (!(b.cfm >= 0 && b.cfm <= 1)) Fail(s, "balance.cfm", "out of range [0, 1]");
+  if (!(b.cfm_contact >= 0 && b.cfm_contact <= 1)) Fail(s, "balance.cfm_contact", "out of range [0, 1]");
+  if (!(b.normal_slack_N >= 1e-3 && b.normal_slack_N <= 1e4)) Fail(s, "balance.normal_slack_N", "out of range [1e-3, 1e4]");
+  if (!(b.above_level >= 0 && b.above_level <= 15)) Fail(s, "balance.above_level", "out of range [0, 15]");
   if (c.exo.joints.size() > 8) Fail(s, "exo.joints", "at most 8 exo joints");
   if (!c.exo.task.empty() && !names.count(c.exo.task)) Fail(s, "exo.task", "unknown task '" + c.exo.task + "'");
 }
@@ -402,7 +406,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     cfg.balance.joint_limit_rows = GetB(c, b["joint_limit_rows"], "balance.joint_limit_rows", cfg.balance.joint_limit_rows);
     cfg.balance.joint_margin_rad = GetD(c, b["joint_margin_rad"], "balance.joint_margin_rad", cfg.balance.joint_margin_rad, 0, 0.5);
     cfg.balance.cfm = GetD(c, b["cfm"], "balance.cfm", cfg.balance.cfm, 0, 1);
-    cfg.balance.above_level = static_cast<int>(GetD(c, b["above_level"], "balance.above_level", cfg.balance.above_level, 0, 15));
+    cfg.balance.above_level = GetI(c, b["above_level"], "balance.above_level", cfg.balance.above_level, 0, 15);
     cfg.balance.priority_over_tasks = GetB(c, b["priority_over_tasks"], "balance.priority_over_tasks", cfg.balance.priority_over_tasks);
     cfg.balance.normal_slack_N = GetD(c, b["normal_slack_N"], "balance.normal_slack_N", cfg.balance.normal_slack_N, 1e-3, 1e4);
     cfg.balance.cfm_contact = GetD(c, b["cfm_contact"], "balance.cfm_contact", cfg.balance.cfm_contact, 0, 1);

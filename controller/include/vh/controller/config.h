@@ -110,7 +110,7 @@ struct BalanceConfig {
   double cop_margin_m = 0.01;   ///< [0, 0.1]
   double min_normal_N = 0.0;    ///< [0, 1e4]
   /// A foot's normal force may rise at most this much above its free prediction [N]
-  /// (0, 1e4]: the centre-of-pressure rows are not met by pressing the foot down.
+  /// [1e-3, 1e4]: the centre-of-pressure rows are not met by pressing the foot down.
   double normal_slack_N = 20.0;
   double friction = 0.5;        ///< [0.05, 2]
   /// Joint-limit rows: a joint predicted (over the braking horizon) closer than
