@@ -40,3 +40,9 @@ if(_have AND VH_PYTHON3)
   set_tests_properties(scenario_pipeline_dwarf_balance_realtime PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE
                        LABELS "scenario;dds;realtime")
 endif()
+
+# In-process closed loop of the controller and physics cores (no DDS): tests/closed_loop.
+if(TARGET vh::physics_node AND TARGET vh::physics AND TARGET vh::controller AND TARGET vh_mocap_io
+   AND TARGET vh::mocap AND TARGET vh::manikin)
+  add_subdirectory(closed_loop)
+endif()
