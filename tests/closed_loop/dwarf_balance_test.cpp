@@ -10,7 +10,10 @@
 // controller.balance.enabled false), written as physics.yaml / controller.yaml and loaded
 // by the cores' own loaders. The loop is deploy/bench/cosim.cpp's RunInProcess: targets
 // from the clip sampled at the simulated time -> controller step on the simulated state
-// and Bullet's foot contacts -> physics step with the torques sent.
+// and Bullet's foot contacts -> physics step with the torques sent. (Over DDS the gateway
+// publishes the clip's 120 Hz frames and the controller node interpolates between them, so
+// the distributed run's numbers differ slightly: min delta/d^2 with balance on -0.26 there,
+// -0.30 here, same binaries and configs.)
 //
 // The oracle is Bullet: the standing height and the support limit are measured on the
 // simulated state, the controller's one-step predictions (delta_next, foot wrenches) are
@@ -212,7 +215,6 @@ struct StepRecord {
   int limit_rows = 0;
   int other_contacts = 0;
   double dtau = 0;     // max |tau_k - tau_{k-1}| [N m]
-  bool lcp_active = false;
   vh::controller::StepStatus status = vh::controller::StepStatus::kOk;
 };
 
@@ -376,7 +378,6 @@ RunResult RunVariant(const std::string& variant) {
     e.points = points;
     e.clamped_joints = d.clamped_joints;
     e.predicted = d.foot_wrench;
-    e.lcp_active = d.lcp_active;
     e.status = stc;
     if (r.first_held_step < 0 && d.foot_support[0] && d.foot_support[1]) r.first_held_step = k;
     if (r.first_held_step >= 0 && stc != vh::controller::StepStatus::kOk) ++r.controller_not_ok;
