@@ -42,7 +42,6 @@ if(_have AND VH_PYTHON3)
 endif()
 
 # In-process closed loop of the controller and physics cores (no DDS): tests/closed_loop.
-if(TARGET vh::physics_node AND TARGET vh::physics AND TARGET vh::controller AND TARGET vh_mocap_io
-   AND TARGET vh::mocap AND TARGET vh::manikin)
+if(TARGET vh::inproc AND TARGET vh::physics_node)
   add_subdirectory(closed_loop)
 endif()

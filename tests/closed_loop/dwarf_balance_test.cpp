@@ -38,11 +38,9 @@
 #include "vh/controller/config.h"
 #include "vh/controller/contacts.h"
 #include "vh/controller/controller.h"
+#include "vh/inproc/cosim.h"
 #include "vh/manikin/anthropometry.h"
 #include "vh/manikin/model.h"
-#include "vh/mocap/load.h"
-#include "vh/mocap/source.h"
-#include "vh/mocap/targets.h"
 #include "vh/physics/config.h"
 #include "vh/physics/node.h"
 #include "vh/physics/world.h"
@@ -177,24 +175,6 @@ VariantFiles WriteVariant(const std::string& variant, const fs::path& dir) {
 // ---------------------------------------------------------------------------------------
 // The closed loop.
 
-vh::controller::TargetRole CoreRole(vh::mocap::Role r, bool* ok) {
-  using M = vh::mocap::Role;
-  using C = vh::controller::TargetRole;
-  *ok = true;
-  switch (r) {
-    case M::kPelvis: return C::kPelvis;
-    case M::kTorso: return C::kTorso;
-    case M::kHead: return C::kHead;
-    case M::kLeftHand: return C::kLeftHand;
-    case M::kRightHand: return C::kRightHand;
-    case M::kLeftFoot: return C::kLeftFoot;
-    case M::kRightFoot: return C::kRightFoot;
-    case M::kLeftTool: return C::kLeftTool;
-    case M::kRightTool: return C::kRightTool;
-    default: *ok = false; return C::kPelvis;
-  }
-}
-
 using Wrench = Eigen::Matrix<double, 6, 1>;
 
 // One control step k: what the controller computed on state k and what Bullet did in the
@@ -306,15 +286,9 @@ RunResult RunVariant(const std::string& variant) {
   auto ctrl = vh::controller::Controller::Create(model, ccfg);
   auto cmd = ctrl->MakeCommand();
 
-  const auto gcfg = vh::mocap::LoadGatewayConfig(vf.gateway.string());
-  vh::mocap::ClipSource src(vh::mocap::LoadClipFile(vf.clip.string(), gcfg));
-  const auto map = gcfg.has_map ? gcfg.map : vh::mocap::GuessTargetMap(src.segment_names());
-  vh::mocap::Retargeter rt(map, src.segment_names(), src.reference(), src.first_frame(), src.stature_m());
-
-  const std::size_t ns = src.segment_names().size();
-  std::vector<vh::mocap::SegmentPose> now(ns), before(ns);
+  vh::inproc::ClipTargets clip(vf.clip.string(), vf.gateway.string());
   vh::mocap::TargetSet mts;
-  const double hsrc = 1.0 / src.rate_hz();
+  const vh::inproc::RoleMask all = vh::inproc::AllRoles();
   const int nj = model.nj();
 
   vh::controller::RobotState st;
@@ -334,36 +308,9 @@ RunResult RunVariant(const std::string& variant) {
   for (int k = 0; k < r.steps; ++k) {
     const auto& s = world->state();
     const double t = s.time_s;
-    const double tc = std::min(t, src.duration_s());
-    src.SampleAt(tc, now.data());
-    src.SampleAt(std::max(0.0, tc - hsrc), before.data());
-    rt.ApplyWithTwist(now.data(), before.data(), tc >= hsrc ? hsrc : 0.0, &mts);
-    for (auto& tg : targets.by_role) tg.valid = false;
-    for (int i = 0; i < mts.count; ++i) {
-      const auto& m = mts.targets[static_cast<std::size_t>(i)];
-      bool ok = false;
-      const auto role = CoreRole(m.role, &ok);
-      if (!ok || m.confidence <= 0) continue;
-      auto& o = targets[role];
-      o.valid = true;
-      o.X_world.setIdentity();
-      o.X_world.translation() = m.p_world;
-      o.X_world.linear() = m.q_world.normalized().toRotationMatrix();
-      o.linear_velocity = m.v_world;
-      o.angular_velocity = m.w_world;
-    }
-    st.step = s.step;
-    st.time_s = t;
-    st.q = s.q;
-    st.v = s.v;
-    for (auto& f : st.feet) f.num_points = 0;
-    for (int c = 0; c < s.num_contacts; ++c) {
-      const auto& ct = s.contacts[static_cast<std::size_t>(c)];
-      const bool a_link = ct.body_a >= 0 && ct.body_a < model.num_links();
-      const bool b_link = ct.body_b >= 0 && ct.body_b < model.num_links();
-      if (a_link && !b_link) vh::controller::AddFootContact(model, ct.body_a, ct.point, &st);
-      if (b_link && !a_link) vh::controller::AddFootContact(model, ct.body_b, ct.point, &st);
-    }
+    clip.At(t, &mts);
+    vh::inproc::ToControllerTargets(mts, all, &targets);
+    vh::inproc::ToRobotState(model, s, &st);
     const auto stc = ctrl->Step(st, targets, &cmd);
 
     auto& e = r.rec[static_cast<std::size_t>(k)];
