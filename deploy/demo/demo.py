@@ -223,6 +223,8 @@ def plot(sc, results, out_dir):
             ax.axhline(h["y"], color=h.get("color", "k"), ls="--", lw=0.8, label=h.get("label"))
         ax.set_xlabel("simulated time [s]")
         ax.set_ylabel(fig_spec.get("ylabel", fig_spec["y"]))
+        if "ylim" in fig_spec:  # e.g. delta/d^2 after a fall is -1e6: keep the scale readable
+            ax.set_ylim(*fig_spec["ylim"])
         ax.set_title(fig_spec.get("title", ""), fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)

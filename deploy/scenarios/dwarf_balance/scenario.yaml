@@ -27,7 +27,7 @@ variants:
 probe:
   fall_ratio: 0.8
 plots:
-  - {file: delta.png, y: delta_over_d2, ylabel: "delta / d^2", title: "dwarf_balance: balance margin (Fig. 11)",
+  - {file: delta.png, y: delta_over_d2, ylabel: "delta / d^2", title: "dwarf_balance: balance margin (Fig. 11)", ylim: [-2.0, 1.2],
      hlines: [{y: 0.0, color: r, label: "support limit"}]}
   - {file: com_x.png, y: com_x_m, ylabel: "CoM x [m]", title: "dwarf_balance: centre of mass, forward (Fig. 10)"}
   - {file: pelvis_height.png, y: pelvis_z_m, ylabel: "pelvis height [m]", title: "dwarf_balance: pelvis height"}
