@@ -64,8 +64,9 @@ struct Controller::Impl {
   std::array<Eigen::Isometry3d, 2> X_link_sole;
   std::array<double, 2> rest_z{{0, 0}};
   std::array<bool, 2> swing{{false, false}};
-  std::array<Eigen::Vector4d, 2> sole_box;
-  std::array<std::array<Eigen::Vector3d, 4>, 2> sole_corners;  // sole frame  // x_min, x_max, y_min, y_max in the sole frame
+  std::array<Eigen::Vector4d, 2> sole_box;  // x_min, x_max, y_min, y_max in the sole frame
+  std::array<std::array<Eigen::Vector3d, 4>, 2> sole_corners;  // sole frame
+  std::array<Eigen::Isometry3d, 2> X_world_sole;  // this step's sole frames (after FK)
   std::array<int, 2> foot_block{{-1, -1}};  // row of the foot's 6 rows in Jc, -1 not held
   int exo_task = -1;
   std::vector<int> exo_dofs;
@@ -74,12 +75,12 @@ struct Controller::Impl {
   // Dynamics workspace.
   Eigen::LLT<MatrixXd> llt;
   MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, Mlcp;
-  VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gamma_lcp, gvec, tau_free,
-      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, lam, tmp_nj, tau_task, gamma_pass_j, gamma_hier_j, gamma_low_pass,
+  VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gvec, tau_free,
+      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, gamma_low_pass,
       gamma_low_hier, tau_low, tau_shift, yact;
   MatrixXd RA, Gact;  // active rows of the first LCP pass and R_A W R_A^T
   Eigen::VectorXi act;
-  MatrixXd R;  // LCP rows in joint-torque space (kMaxLcpRows x nj)
+  MatrixXd R;  // LCP rows in joint-torque space (max_lcp_rows x nj)
   MatrixXd RW;  // R W (W = lcp_weight)
   VectorXd lcp_weight;  // joint weights of the constraint torque: (effort limit / max)^2
   Eigen::Matrix<double, 6, 6> K6;
@@ -126,16 +127,15 @@ struct Controller::Impl {
         lcp_weight[i] = s * s;
       }
     }
-    Mlcp.setZero(kMaxSupportEdges + 2 * kFootRows + 2 * nj, kMaxSupportEdges + 2 * kFootRows + 2 * nj);
+    Mlcp.setZero(max_lcp_rows, max_lcp_rows);
     JcdotV.setZero(12);
     tmp_nc.setZero(12);
     lam0.setZero(12);
-    lam.setZero(12);
     c.setZero(nv);
     F_all.setZero(max_rows);
-    for (VectorXd* v : {&gamma_low_pass, &gamma_low_hier, &gamma_pass_j, &gamma_hier_j, &gamma_pass, &gamma_hier, &gamma_free, &gamma_lcp, &gvec, &gen, &vdot, &tmp_nv})
+    for (VectorXd* v : {&gamma_low_pass, &gamma_low_hier, &gamma_pass, &gamma_hier, &gamma_free, &gvec, &gen, &vdot, &tmp_nv})
       v->setZero(nv);
-    for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp, &tmp_nj, &tau_task, &tau_low, &tau_shift}) v->setZero(nj);
+    for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp, &tau_low, &tau_shift}) v->setZero(nj);
     qlcp.setZero(max_lcp_rows);
     zlcp.setZero(max_lcp_rows);
     wlcp.setZero(max_lcp_rows);
@@ -172,7 +172,7 @@ struct Controller::Impl {
   // flicker between 3 and 4 per foot as contact forces vanish at a corner, and a support
   // that changes shape every step jolts the balance rows.
   void SoleCorners(int f, int* n) noexcept {
-    const Eigen::Isometry3d X = data.X_world_link[sole_link[f]] * X_link_sole[f];
+    const Eigen::Isometry3d& X = X_world_sole[f];
     for (const auto& c : sole_corners[f]) {
       if (*n >= kMaxSupportPoints) return;
       pts[(*n)++] = (X * c).head<2>();
@@ -408,6 +408,8 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   const auto& cfg = im.cfg;
   auto& data = im.data;
   manikin::ComputeAll(im.model, data, s.q, s.v);
+  for (int f = 0; f < 2; ++f)
+    if (im.sole_link[f] >= 0) im.X_world_sole[f] = data.X_world_link[im.sole_link[f]] * im.X_link_sole[f];
   const VectorXd& v = s.v;
 
   // ---- feet: stepping state machine and held feet --------------------------------------
@@ -617,23 +619,16 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   dg.tank_J = im.tank;
   dg.spring_energy_J = energy;
   im.gamma_free = im.gamma_pass + alpha * im.tmp_nv;
-  // Task forces act as joint torques only (J_j^T F): their base part J_b^T F would have
-  // to be pushed off the ground by the legs, a "phantom" external force at the task
-  // frame that tips the avatar over its toes when a target is out of reach. The weight
-  // (and bias) is carried by the feet: that part is realised through the contacts.
-  im.tau_task.setZero();
   if (cfg.coriolis_compensation) im.gamma_free += data.bias;
   else if (cfg.gravity_compensation) im.gamma_free += data.gravity;
 
   // ---- realisation through the feet and the free prediction --------------------------------
   im.Realise(im.gamma_free, im.tau_free);
-  im.tau_free += im.tau_task;
   // The share of the tasks below the balance (levels > balance.above_level, and the
   // posture), realised the same way (Realise is linear).
   im.gamma_low_hier -= im.gamma_low_pass;
   im.gamma_low_pass += alpha * im.gamma_low_hier;
   im.Realise(im.gamma_low_pass, im.tau_low);
-  im.gamma_free.tail(nj) += im.tau_task;
   StepStatus status = nc > 0 ? StepStatus::kOk : StepStatus::kNoSupport;
 
   // ---- balance LCP ---------------------------------------------------------------------------
@@ -682,8 +677,8 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     dg.delta_next_free = delta_at(predict(im.tau_free, h, h));
   }
   // Rows of the LCP, all in joint-torque space: w_i = r_i^T (tau_free + tau_lcp) + s_i
-  // with tau_lcp = R^T z (the minimum-norm joint torque acting on each row), so that
-  // W = R R^T is symmetric positive semi-definite (Lemke terminates) and every row sees
+  // with tau_lcp = W R^T z (the minimum weighted-norm joint torque acting on the rows), so
+  // that R W R^T is symmetric positive semi-definite (Lemke terminates) and every row sees
   // the torques actually sent.
   dg.lcp_contact_rows = 0;
   dg.lcp_fallback = false;
@@ -731,7 +726,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
       for (int f = 0; f < 2; ++f) {
         const int k = im.foot_block[f];
         if (k < 0) continue;
-        const Eigen::Matrix3d Rs = (data.X_world_link[im.sole_link[f]] * im.X_link_sole[f]).linear();
+        const Eigen::Matrix3d& Rs = im.X_world_sole[f].linear();
         const Eigen::Vector4d& bx = im.sole_box[f];
         const double x0 = bx[0] + cm, x1 = bx[1] - cm, y0 = bx[2] + cm, y1 = bx[3] - cm;
         // Ground wrench of this foot under tau_free, sole frame.
@@ -911,7 +906,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     if (k < 0) continue;
     Eigen::Matrix<double, 6, 1> lw = im.lam0.segment<6>(k);
     lw.noalias() -= im.X.block(k, 6, 6, nj) * out->tau;
-    const Eigen::Matrix3d Rs = (data.X_world_link[im.sole_link[f]] * im.X_link_sole[f]).linear();
+    const Eigen::Matrix3d& Rs = im.X_world_sole[f].linear();
     dg.foot_wrench[f].head<3>() = Rs.transpose() * lw.head<3>();
     dg.foot_wrench[f].tail<3>() = Rs.transpose() * lw.tail<3>();
   }

@@ -18,13 +18,15 @@ double RotationAngle(const Eigen::Matrix3d& R) {
 }  // namespace
 
 Eigen::Vector3d SaturatedSpring(const Eigen::Matrix3d& K, const Eigen::Vector3d& e, double f_max,
-                                double* energy) noexcept {
+                                double* energy, double* scale) noexcept {
   const Eigen::Vector3d f = K * e;
   const double fn = f.norm();
   if (f_max <= 0.0 || fn <= f_max) {
     *energy += 0.5 * e.dot(f);
+    if (scale) *scale = 1.0;
     return f;
   }
+  if (scale) *scale = f_max / fn;
   // Beyond e_s = f_max / k the spring pulls with the constant force f_max along K e:
   // V = f_max |e| - f_max^2 / (2 k), k = |K e| / |e| (exact for isotropic K).
   const double en = e.norm();
@@ -50,10 +52,9 @@ TaskWrench EvaluateTask(const TaskConfig& t, const FrameState& x, const FrameSta
     // (1 within reach, f_max / |K e| beyond): a target out of reach that moves (an actor
     // walking away, a tall actor's fast reach) does not drag the avatar through kd v_target,
     // which max_force_N did not bound. Continuous, and the damper on -v stays whole.
-    const double ke = t.pos.kp.cwiseProduct(e).norm();
-    const double s_ff = (t.max_force_N > 0.0 && ke > t.max_force_N) ? t.max_force_N / ke : 1.0;
-    out.wrench.head<3>() = SaturatedSpring(t.pos.kp.asDiagonal(), e, t.max_force_N, &out.energy_J) +
-                           t.pos.kd.cwiseProduct(s_ff * tg.v - x.v);
+    double s_ff = 1.0;
+    out.wrench.head<3>() = SaturatedSpring(t.pos.kp.asDiagonal(), e, t.max_force_N, &out.energy_J, &s_ff);
+    out.wrench.head<3>() += t.pos.kd.cwiseProduct(s_ff * tg.v - x.v);
     out.dissipation_W += x.v.dot(t.pos.kd.cwiseProduct(x.v));
     out.free_error = e;
     out.position_error_m = e.norm();

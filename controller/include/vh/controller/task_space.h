@@ -57,9 +57,10 @@ double OrientationSpring(const Eigen::Vector3d& k, const Eigen::Matrix3d& R_t,
                          const Eigen::Matrix3d& R, Eigen::Vector3d* torque) noexcept;
 
 /// Spring force K e with its magnitude saturated at f_max (0: none); adds its potential
-/// to *energy. RT-safe.
+/// to *energy and, when scale is given, stores the factor applied to K e (1 within
+/// f_max, f_max / |K e| beyond). RT-safe.
 Eigen::Vector3d SaturatedSpring(const Eigen::Matrix3d& K, const Eigen::Vector3d& e, double f_max,
-                                double* energy) noexcept;
+                                double* energy, double* scale = nullptr) noexcept;
 
 /// Smoothstep 3 s^2 - 2 s^3 of s clamped to [0, 1].
 inline double SmoothStep(double s) noexcept {
