@@ -68,14 +68,19 @@ int main(int argc, char** argv) {
   const int lh = model.RoleLink(vh::manikin::Role::kLeftHand), rh = model.RoleLink(vh::manikin::Role::kRightHand);
   Eigen::Vector3d lh0 = world->LinkPose(lh).translation(), rh0 = world->LinkPose(rh).translation();
   std::array<Eigen::Matrix<double, 6, 1>, 2> prev_w{};
-  std::array<Eigen::Vector3d, 2> Fxy_prev{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  // The tasks whose errors are printed (ehl, ehr): those targeting the hands.
+  std::array<int, 2> hand_task{{-1, -1}};
+  for (int i = 0; i < ctrl->num_tasks(); ++i) {
+    if (ctrl->task_target(i) == TargetRole::kLeftHand && hand_task[0] < 0) hand_task[0] = i;
+    if (ctrl->task_target(i) == TargetRole::kRightHand && hand_task[1] < 0) hand_task[1] = i;
+  }
   vh::controller::RobotState st;
   vh::controller::TargetSet targets;
   const double h = pcfg.world.step_s;
   const int steps = static_cast<int>(duration / h);
   const int pe = std::max(1, static_cast<int>(every / h));
   const double z0 = world->state().q(2);
-  std::printf("#  t    pz    cx     cy   d/d2  lcp alpha  tank | L: n  Fz   copx  copy  |w| | R: n Fz copx copy |w| | taumax clamp | ehl ehr\n");
+  std::printf("#  t    pz    cx     cy   d/d2  lcp alpha  tank | L: n  Fz   copx  copy tilt | R: n Fz copx copy tilt | taumax clamp | ehl ehr\n");
   for (int k = 0; k < steps; ++k) {
     const auto& s = world->state();
     const double t = s.time_s;
@@ -114,14 +119,16 @@ int main(int argc, char** argv) {
       }
     }
     const auto stc = ctrl->Step(st, targets, &cmd);
-    if (k % pe == 0)
+    if (k % pe == 0) {
+      // Bullet's forces (Fz, Fxy, cop) act during the step just taken, under the torques of
+      // the previous command: they are compared with that command's prediction (prev_w).
       std::printf("      lcp m=%d contact=%d limit=%d it=%d fb=%d rp=%d st=%s res=%.1e  delta %.3e next %.3e next_free %.3e d %.3f\n", cmd.diag.lcp_size,
                   cmd.diag.lcp_contact_rows, cmd.diag.lcp_limit_rows, cmd.diag.lcp_iterations, cmd.diag.lcp_fallback ? 1 : 0, cmd.diag.lcp_reprojected ? 1 : 0,
                   vh::controller::ToString(cmd.diag.lcp_status), cmd.diag.lcp_residual, cmd.diag.delta, cmd.diag.delta_next,
                   cmd.diag.delta_next_free, cmd.diag.d);
-    if (k % pe == 0)
-      std::printf("      com x %.4f v %.4f pred %.4f | Fx L %.1f (%.1f) R %.1f (%.1f)\n", cmd.diag.com_xy.x(), cmd.diag.com_velocity_xy.x(), cmd.diag.com_predicted_xy.x(), Fxy_prev[0].x(), prev_w[0][0], Fxy_prev[1].x(), prev_w[1][0]);
-    if (k % pe == 0) {
+      std::printf("      com x %.4f v %.4f pred %.4f | Fx L %.1f (%.1f) R %.1f (%.1f)\n", cmd.diag.com_xy.x(),
+                  cmd.diag.com_velocity_xy.x(), cmd.diag.com_predicted_xy.x(), Fxy[0].x(), prev_w[0][0], Fxy[1].x(),
+                  prev_w[1][0]);
       const auto& d = cmd.diag;
       double taumax = 0;
       for (int i = 0; i < cmd.tau.size(); ++i)
@@ -132,13 +139,13 @@ int main(int argc, char** argv) {
         Eigen::Vector3d c = Fz[f] > 0 ? Eigen::Vector3d(cop[f] / Fz[f]) : Eigen::Vector3d::Zero();
         const Eigen::Isometry3d X = world->LinkPose(feet[f]) * model.Foot(f == 0 ? vh::manikin::Role::kLeftFoot : vh::manikin::Role::kRightFoot).X_link_sole;
         const Eigen::Vector3d cl = X.inverse() * c;
-        // foot angular velocity from the link pose via the model's FK of v: use base of feet link approximate
         const auto& pw = prev_w[f];
         std::printf(" %2d %6.1f(%6.1f) %6.3f(%6.3f) %6.3f %5.2f |", np[f], Fz[f], pw[2], cl.x(), pw[2] > 1 ? -pw[4] / pw[2] : 0.0, cl.y(),
                     std::acos(std::clamp(X.linear()(2, 2), -1.0, 1.0)) * 57.3);
       }
-      std::printf(" %4.2f %2d | %5.3f %5.3f st=%s\n", taumax, d.clamped_joints, d.tasks[2].position_error_m,
-                  d.tasks[3].position_error_m, vh::controller::ToString(stc));
+      std::printf(" %4.2f %2d | %5.3f %5.3f st=%s\n", taumax, d.clamped_joints,
+                  hand_task[0] >= 0 ? d.tasks[hand_task[0]].position_error_m : 0.0,
+                  hand_task[1] >= 0 ? d.tasks[hand_task[1]].position_error_m : 0.0, vh::controller::ToString(stc));
       if (joints) {
         std::printf("   base v %6.2f %6.2f %6.2f w %6.2f %6.2f %6.2f\n", s.v[0], s.v[1], s.v[2], s.v[3], s.v[4], s.v[5]);
         for (int j = 0; j < model.nj(); ++j) {
@@ -148,8 +155,6 @@ int main(int argc, char** argv) {
       }
     }
     prev_w = cmd.diag.foot_wrench;
-    Fxy_prev[0] = Fxy[0];
-    Fxy_prev[1] = Fxy[1];
     world->Step(cmd.tau);
   }
   return 0;
