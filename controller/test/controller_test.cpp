@@ -29,19 +29,7 @@ struct Rig {
 
   // Upper-body joints perturbed (legs straight so the soles stay flat on z = 0).
   explicit Rig(unsigned seed = 21, double amp = 0.25) {
-    state.q = model.NeutralConfiguration();
-    state.v = VectorXd::Zero(model.nv());
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> u(-amp, amp);
-    for (int j = 0; j < model.nj(); ++j) {
-      const std::string& n = model.joint_names()[j];
-      if (n.find("hip") == std::string::npos && n.find("knee") == std::string::npos &&
-          n.find("ankle") == std::string::npos && n.find("toe") == std::string::npos) {
-        state.q[7 + j] += u(rng);
-      }
-    }
-    manikin::ComputeAll(model, data, state.q, state.v);
-    testing::FeetOnFloor(model, data, &state);
+    testing::PerturbedStandingPose(model, data, seed, amp, &state);
     // Targets: hands and head displaced from where they are.
     SetTarget(TargetRole::kLeftHand, manikin::Role::kLeftHand, Vector3d(0.08, 0.05, 0.1), 0.3);
     SetTarget(TargetRole::kRightHand, manikin::Role::kRightHand, Vector3d(0.1, -0.04, 0.05), -0.2);

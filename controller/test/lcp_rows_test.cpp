@@ -115,20 +115,7 @@ struct Stand {
   TargetSet targets;
 
   explicit Stand(unsigned seed = 21, double amp = 0.25) {
-    state.q = model.NeutralConfiguration();
-    state.v = VectorXd::Zero(model.nv());
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> u(-amp, amp);
-    for (int j = 0; j < model.nj(); ++j) {
-      if (!IsLeg(model.joint_names()[j])) state.q[7 + j] += u(rng);
-    }
-    manikin::ComputeAll(model, data, state.q, state.v);
-    testing::FeetOnFloor(model, data, &state);
-  }
-  static bool IsLeg(const std::string& n) {
-    for (const char* k : {"hip", "knee", "ankle", "toe"})
-      if (n.find(k) != std::string::npos) return true;
-    return false;
+    testing::PerturbedStandingPose(model, data, seed, amp, &state);
   }
   void Target(TargetRole tr, manikin::Role r, const Vector3d& dp) {
     auto& t = targets[tr];

@@ -2,6 +2,8 @@
 // Shared helpers of the controller tests: a generated manikin, its feet on the floor, and
 // an independent computation of the feet-held (constrained) dynamics.
 #include <Eigen/Dense>
+#include <random>
+#include <string>
 
 #include "vh/controller/controller.h"
 #include "vh/manikin/anthropometry.h"
@@ -30,6 +32,25 @@ inline void FeetOnFloor(const manikin::Model& model, const manikin::Data& data, 
           data.X_world_link[sole.link] * (sole.X_link_sole * sole.corners_sole[k]);
     }
   }
+}
+
+/// A standing pose: the neutral configuration with every joint but the legs' (hip, knee,
+/// ankle, toe) perturbed uniformly in [-amp, amp] (legs straight, so the soles stay flat
+/// on z = 0), at rest, FK computed, the feet's sole corners as contact points.
+inline void PerturbedStandingPose(const manikin::Model& model, manikin::Data& data, unsigned seed,
+                                  double amp, RobotState* s) {
+  s->q = model.NeutralConfiguration();
+  s->v = Eigen::VectorXd::Zero(model.nv());
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-amp, amp);
+  for (int j = 0; j < model.nj(); ++j) {
+    const std::string& n = model.joint_names()[j];
+    bool leg = false;
+    for (const char* k : {"hip", "knee", "ankle", "toe"}) leg = leg || n.find(k) != std::string::npos;
+    if (!leg) s->q[7 + j] += u(rng);
+  }
+  manikin::ComputeAll(model, data, s->q, s->v);
+  FeetOnFloor(model, data, s);
 }
 
 /// Feet-held dynamics computed directly (dense inverses): vdot = A (S^T tau - b) + c.
