@@ -47,23 +47,6 @@ nlohmann::json ToJson(const Stats& s) {
   return {{"p50", s.p50}, {"p99", s.p99}, {"max", s.max}, {"samples", s.n}};
 }
 
-// Worst-case bus time of one 1 kHz cycle as PROTOCOL.md section 6 computes it.
-double ProfileCycleTime_s(int nj, bool fd) {
-  using namespace vh::haptics;
-  CanFrame f;
-  double t = 0;
-  EncodeSync(1, &f);
-  t += FrameTime_s(f, 1e6, 5e6);
-  const PdoLayout layout{nj, fd};
-  std::array<CanFrame, 2> frames;
-  EncodeCommand(Command{}, layout, 0x10, &frames);
-  for (int i = 0; i < layout.FramesPerStream(); ++i) t += FrameTime_s(frames[i], 1e6, 5e6);
-  EncodeFeedback(Feedback{}, layout, 0x10, &frames);
-  for (int i = 0; i < layout.FramesPerStream(); ++i) t += FrameTime_s(frames[i], 1e6, 5e6);
-  EncodeHeartbeat(1, NmtState::kOperational, &f);
-  return t + 2 * FrameTime_s(f, 1e6, 5e6) / 10;
-}
-
 struct RunResult {
   int joints;
   bool fd;
@@ -159,7 +142,7 @@ RunResult RunOne(int nj, bool fd, double seconds) {
     r.stale_events = rig.node().core().safety_counters().stale_events - stale0;
     r.faults = rig.node().core().safety_counters().faults;
   }
-  r.profile_percent = 100.0 * ProfileCycleTime_s(nj, fd) / 1e-3;
+  r.profile_percent = 100.0 * vh::haptics::ProfileCycleTime_s(nj, fd) / 1e-3;
   return r;
 }
 

@@ -391,4 +391,19 @@ double FrameTime_s(const CanFrame& f, double nominal_bit_rate, double data_bit_r
   return b.nominal_bits / nominal_bit_rate + b.data_bits / data_bit_rate;
 }
 
+double ProfileCycleTime_s(int nj, bool fd) noexcept {
+  CanFrame f;
+  double t = 0;
+  EncodeSync(1, &f);
+  t += FrameTime_s(f, 1e6, 5e6);
+  const PdoLayout layout{nj, fd};
+  std::array<CanFrame, 2> frames;
+  EncodeCommand(Command{}, layout, 0x10, &frames);
+  for (int i = 0; i < layout.FramesPerStream(); ++i) t += FrameTime_s(frames[i], 1e6, 5e6);
+  EncodeFeedback(Feedback{}, layout, 0x10, &frames);
+  for (int i = 0; i < layout.FramesPerStream(); ++i) t += FrameTime_s(frames[i], 1e6, 5e6);
+  EncodeHeartbeat(1, NmtState::kOperational, &f);
+  return t + 2 * FrameTime_s(f, 1e6, 5e6) / 10;
+}
+
 }  // namespace vh::haptics

@@ -402,31 +402,15 @@ TEST(BusLoad, FdWorstCaseBits) {
 }
 
 // The frames of one cycle (SYNC, RPDOs, TPDOs, + 2 heartbeats every 10 cycles) built by
-// the encoders, against the per-cycle totals computed by hand in PROTOCOL.md.
-double CycleTime_s(int nj, bool fd) {
-  double t = 0;
-  CanFrame f;
-  EncodeSync(1, &f);
-  t += FrameTime_s(f, 1e6, 5e6);
-  const PdoLayout layout{nj, fd};
-  std::array<CanFrame, 2> frames;
-  EncodeCommand(Command{}, layout, 0x10, &frames);
-  for (int i = 0; i < layout.FramesPerStream(); ++i) t += FrameTime_s(frames[i], 1e6, 5e6);
-  Feedback fb;
-  EncodeFeedback(fb, layout, 0x10, &frames);
-  for (int i = 0; i < layout.FramesPerStream(); ++i) t += FrameTime_s(frames[i], 1e6, 5e6);
-  EncodeHeartbeat(1, NmtState::kOperational, &f);
-  t += 2 * FrameTime_s(f, 1e6, 5e6) / 10;
-  return t;
-}
-
+// the encoders (ProfileCycleTime_s), against the per-cycle totals computed by hand in
+// PROTOCOL.md.
 TEST(BusLoad, PerCycleTotalsOfProtocolMd) {
-  EXPECT_NEAR(CycleTime_s(4, false), 488e-6, 1e-12);
-  EXPECT_NEAR(CycleTime_s(7, false), 608e-6, 1e-12);
-  EXPECT_NEAR(CycleTime_s(4, true), 205.6e-6, 1e-12);
-  EXPECT_NEAR(CycleTime_s(7, true), 221.6e-6, 1e-12);
+  EXPECT_NEAR(ProfileCycleTime_s(4, false), 488e-6, 1e-12);
+  EXPECT_NEAR(ProfileCycleTime_s(7, false), 608e-6, 1e-12);
+  EXPECT_NEAR(ProfileCycleTime_s(4, true), 205.6e-6, 1e-12);
+  EXPECT_NEAR(ProfileCycleTime_s(7, true), 221.6e-6, 1e-12);
   // The requirement: 7 joints at 1 kHz on classic CAN within 70 % of 1 Mbit/s.
-  EXPECT_LT(CycleTime_s(7, false) / 1e-3, 0.70);
+  EXPECT_LT(ProfileCycleTime_s(7, false) / 1e-3, 0.70);
 }
 
 }  // namespace

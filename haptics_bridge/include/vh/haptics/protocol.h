@@ -231,5 +231,9 @@ struct FrameBits {
 FrameBits WorstCaseBits(const CanFrame& frame) noexcept;
 /// Bus time of one frame [s] at the given bit rates (data_rate used only for FD + BRS).
 double FrameTime_s(const CanFrame& frame, double nominal_bit_rate, double data_bit_rate) noexcept;
+/// Worst-case bus time of one 1 kHz cycle of the profile [s] at 1 Mbit/s (5 Mbit/s data
+/// phase for FD), as PROTOCOL.md section 6 counts it: SYNC, the command and feedback PDOs
+/// of nj joints as the encoders build them, and two heartbeats every 10 cycles.
+double ProfileCycleTime_s(int nj, bool fd) noexcept;
 
 }  // namespace vh::haptics
