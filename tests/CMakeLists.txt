@@ -2,11 +2,7 @@
 # processes (physics, controller, mocap gateway, probe) over real Fast DDS in lockstep.
 #
 # scenario_acceptance_*: the paper's acceptance numbers (issue 8), asserted: the demo
-# runner exits non-zero when a check fails. dwarf_balance asserts that the avatar with
-# balance stays up and that without it the same motion breaks the support limit; its
-# third check (delta >= -0.001 d^2 at every step with balance on) is evaluated and printed
-# but not asserted: with 20 N hand forces delta dips to about -0.27 d^2 while the toe-side
-# centre of pressure is saturated (controller/README.md, issue 5's note).
+# runner exits non-zero when a check fails (every check of the scenario's scenario.yaml).
 # scenario_pipeline_dwarf_balance_realtime: the same services paced on the wall clock.
 find_program(VH_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 set(_needed vh-physics vh-controller vh-mocap-gateway vh-manikin vh-scenario-probe)
@@ -20,7 +16,7 @@ if(_have AND VH_PYTHON3)
   set(_assert_table_lean "")
   set(_assert_self_collision "")
   set(_assert_drill_guide "")
-  set(_assert_dwarf_balance --assert "balance_on: fallen" --assert "balance_off: min delta")
+  set(_assert_dwarf_balance "")
   set(_assert_walk_cmu "")
   foreach(s IN ITEMS table_lean self_collision drill_guide dwarf_balance walk_cmu)
     add_test(NAME scenario_acceptance_${s}

@@ -71,9 +71,10 @@ controller:
     min_normal_N: 0.0       # each held foot presses at least this [0, 1e4]
     normal_slack_N: 20.0    # ... and at most this above its free prediction [1e-3, 1e4]
     friction: 0.5           # friction pyramid coefficient [0.05, 2]
-    joint_limit_rows: false # rows that stop joints short of their limits
-    joint_margin_rad: 0.03  # [0, 0.5]
-    joint_activation_rad: 0.08  # [0, 2]
+    joint_limit_rows: true  # joints at a limit are never pressed into it (controller/README.md)
+    joint_margin_rad: 0.0   # stop joints this far short of their limits [0, 0.5]
+    joint_activation_rad: 0.002  # rows only for joints this close to a limit [0, 2]
+    joint_brake_time_s: 0.0 # braking horizon of those rows (0: one step) [0, 1]
     cfm: 0.02               # constraint force mixing of the joint-limit rows [0, 1]
     cfm_contact: 0.0001     # ... of the balance and contact rows [0, 1]
     above_level: 1          # tasks of higher levels (and the posture) are below the balance

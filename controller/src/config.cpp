@@ -232,6 +232,7 @@ void Validate(const ControllerConfig& c) {
   if (!(b.friction >= 0.05 && b.friction <= 2)) Fail(s, "balance.friction", "out of range [0.05, 2]");
   if (!(b.joint_margin_rad >= 0 && b.joint_margin_rad <= 0.5)) Fail(s, "balance.joint_margin_rad", "out of range [0, 0.5]");
   if (!(b.joint_activation_rad >= 0 && b.joint_activation_rad <= 2)) Fail(s, "balance.joint_activation_rad", "out of range [0, 2]");
+  if (!(b.joint_brake_time_s >= 0 && b.joint_brake_time_s <= 1)) Fail(s, "balance.joint_brake_time_s", "out of range [0, 1]");
   if (!(b.cfm >= 0 && b.cfm <= 1)) Fail(s, "balance.cfm", "out of range [0, 1]");
   if (!(b.cfm_contact >= 0 && b.cfm_contact <= 1)) Fail(s, "balance.cfm_contact", "out of range [0, 1]");
   if (!(b.normal_slack_N >= 1e-3 && b.normal_slack_N <= 1e4)) Fail(s, "balance.normal_slack_N", "out of range [1e-3, 1e4]");
@@ -389,7 +390,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
   if (auto b = n["balance"]) {
     CheckKeys(c, b, "balance", {"enabled", "support", "margin_m", "brake_time_s", "activation_m",
                                 "contact_rows", "cop_margin_m", "min_normal_N", "friction",
-                                "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "cfm", "cfm_contact", "normal_slack_N",
+                                "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "joint_brake_time_s", "cfm", "cfm_contact", "normal_slack_N",
                                 "above_level", "priority_over_tasks"});
     cfg.balance.enabled = GetB(c, b["enabled"], "balance.enabled", true);
     const std::string sup = GetS(c, b["support"], "balance.support", "ellipse");
@@ -411,6 +412,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     cfg.balance.normal_slack_N = GetD(c, b["normal_slack_N"], "balance.normal_slack_N", cfg.balance.normal_slack_N, 1e-3, 1e4);
     cfg.balance.cfm_contact = GetD(c, b["cfm_contact"], "balance.cfm_contact", cfg.balance.cfm_contact, 0, 1);
     cfg.balance.joint_activation_rad = GetD(c, b["joint_activation_rad"], "balance.joint_activation_rad", cfg.balance.joint_activation_rad, 0, 2);
+    cfg.balance.joint_brake_time_s = GetD(c, b["joint_brake_time_s"], "balance.joint_brake_time_s", cfg.balance.joint_brake_time_s, 0, 1);
   }
   if (auto s = n["stepping"]) {
     CheckKeys(c, s, "stepping", {"enabled", "lift_height_m", "lift_speed_mps", "land_height_m", "single_support_margin_m"});

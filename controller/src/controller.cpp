@@ -761,7 +761,8 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
       }
     }
     const int m_contact = m - m_com;
-    // (c) Joint limits: q_j + T_v v_j + T_a^2 vdot_j stays inside [lo + margin, hi - margin].
+    // (c) Joint limits: q_j + T_v v_j + T_a^2 vdot_j stays inside [lo + margin, hi - margin]
+    //     (T from joint_brake_time_s; the default, 0, is the one-step prediction).
     dg.lcp_limit_rows = 0;
     if (cfg.balance.joint_limit_rows) {
       im.gen.head<6>().setZero();
@@ -772,6 +773,8 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
       const auto& lo = im.model.lower_limits();
       const auto& hi = im.model.upper_limits();
       const double jm = cfg.balance.joint_margin_rad, act = cfg.balance.joint_activation_rad;
+      const double tbj = cfg.balance.joint_brake_time_s;
+      const double tv = h + 2.0 * tbj, ta = h + tbj;
       for (int j = 0; j < nj && m + 2 <= im.max_lcp_rows; ++j) {
         if (!(hi[j] > lo[j])) continue;
         const double qj = s.q[7 + j];
@@ -780,15 +783,19 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
         if (near > act + jm) continue;
         if (std::min(qj, qp) - lo[j] < act + jm) {
           im.R.row(m) = (ta * ta) * im.A.block(6 + j, 6, 1, nj);
-          // Never pushed away from where it is: q' >= min(q, lo + margin) (a joint resting
-          // on its limit, a knee at 0, stays there without a push).
-          im.qlcp[m] = qp - std::min(qj, lo[j] + jm);
+          // Never pushed away from where it coasts to in one step: q' >= min(q + h v,
+          // lo + margin). A joint resting on its limit (a knee locked straight, a spine
+          // leaning back on its stop) is not pressed into it: the simulator's limit would
+          // take that push with a torque the model does not know, and every prediction
+          // (CoM, foot wrenches) would be off by it. A joint hitting its limit is not asked
+          // to stop within a step: the impact is the simulator's.
+          im.qlcp[m] = qp - std::min(qj + h * v[6 + j], lo[j] + jm);
           ++m;
           ++dg.lcp_limit_rows;
         }
         if (hi[j] - std::max(qj, qp) < act + jm) {
           im.R.row(m) = -(ta * ta) * im.A.block(6 + j, 6, 1, nj);
-          im.qlcp[m] = std::max(qj, hi[j] - jm) - qp;
+          im.qlcp[m] = std::max(qj + h * v[6 + j], hi[j] - jm) - qp;
           ++m;
           ++dg.lcp_limit_rows;
         }

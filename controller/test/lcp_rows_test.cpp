@@ -415,8 +415,12 @@ TEST(JointLimitRows, StopThePredictedJointAtItsMargin) {
   base.posture.enabled = false;
   base.balance.joint_limit_rows = true;
   base.balance.contact_rows = false;  // the rows under test alone
+  // A margin and a braking horizon (the defaults act only at a limit, one step ahead).
+  base.balance.joint_margin_rad = 0.03;
+  base.balance.joint_activation_rad = 0.08;
+  base.balance.joint_brake_time_s = 0.05;
   const BalanceConfig& bc = base.balance;
-  const double h = base.step_s, tv = h + 2 * bc.brake_time_s, ta = h + bc.brake_time_s;
+  const double h = base.step_s, tv = h + 2 * bc.joint_brake_time_s, ta = h + bc.joint_brake_time_s;
   const double jm = bc.joint_margin_rad, act = bc.joint_activation_rad;
   const Kkt kkt(m, st.data, st.state.q, st.state.v, {{true, true}});
   const auto qj = st.state.q.tail(nj);
@@ -457,13 +461,13 @@ TEST(JointLimitRows, StopThePredictedJointAtItsMargin) {
     double worst = 0.0;
     for (int j : lower) {
       const double tol = 1e-9 + std::sqrt(cfm * Mii(j) + 1e-12) * th_norm;
-      const double bound = std::min(qj[j], lo[j] + jm);
+      const double bound = std::min(qj[j] + h * vj[j], lo[j] + jm);
       EXPECT_GE(qp[j], bound - tol) << what << " " << m.joint_names()[j] << " lower";
       worst = std::max(worst, (bound - qp[j]) / tol);
     }
     for (int j : upper) {
       const double tol = 1e-9 + std::sqrt(cfm * Mii(j) + 1e-12) * th_norm;
-      const double bound = std::max(qj[j], hi[j] - jm);
+      const double bound = std::max(qj[j] + h * vj[j], hi[j] - jm);
       EXPECT_LE(qp[j], bound + tol) << what << " " << m.joint_names()[j] << " upper";
       worst = std::max(worst, (qp[j] - bound) / tol);
     }
@@ -532,7 +536,10 @@ TEST(ContactRowsConfig, EveryKeyParses) {
   EXPECT_EQ(d.task_base_wrench, ControllerConfig::TaskBaseWrench::kContacts);
   EXPECT_TRUE(d.posture.projected);
   EXPECT_TRUE(d.balance.contact_rows);
-  EXPECT_FALSE(d.balance.joint_limit_rows);
+  EXPECT_TRUE(d.balance.joint_limit_rows);
+  EXPECT_EQ(d.balance.joint_margin_rad, 0.0);
+  EXPECT_EQ(d.balance.joint_activation_rad, 0.002);
+  EXPECT_EQ(d.balance.joint_brake_time_s, 0.0);
   EXPECT_EQ(d.balance.cop_margin_m, 0.01);
   EXPECT_EQ(d.balance.normal_slack_N, 20.0);
   EXPECT_EQ(d.balance.cfm, 0.02);
@@ -554,6 +561,7 @@ TEST(ContactRowsConfig, BadValuesNameTheirKey) {
       {"balance.joint_margin_rad", "balance: {joint_margin_rad: 0.6}"},
       {"balance.joint_margin_rad", "balance: {joint_margin_rad: -0.1}"},
       {"balance.joint_activation_rad", "balance: {joint_activation_rad: 2.5}"},
+      {"balance.joint_brake_time_s", "balance: {joint_brake_time_s: 1.5}"},
       {"balance.cfm", "balance: {cfm: -0.1}"},
       {"balance.cfm", "balance: {cfm: 1.5}"},
       {"balance.cfm_contact", "balance: {cfm_contact: 2}"},
@@ -593,6 +601,7 @@ TEST(ContactRowsConfig, ValidateRejectsOutOfRangeBalanceValues) {
       {"balance.friction", [](BalanceConfig* b) { b->friction = std::nan(""); }},
       {"balance.joint_margin_rad", [](BalanceConfig* b) { b->joint_margin_rad = 0.7; }},
       {"balance.joint_activation_rad", [](BalanceConfig* b) { b->joint_activation_rad = -0.1; }},
+      {"balance.joint_brake_time_s", [](BalanceConfig* b) { b->joint_brake_time_s = -0.1; }},
   };
   for (const Case& c : cases) {
     ControllerConfig cfg = StandConfig();

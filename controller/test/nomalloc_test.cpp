@@ -53,7 +53,7 @@ TEST(RealTime, StepAllocatesNothingUnderEigenNoMalloc) {
 
 // The same with the contact-wrench rows and the joint-limit rows both present and binding:
 // a far hand target (its base part through the feet) rolls the feet without the rows, and
-// an elbow moves fast toward its lower limit.
+// an elbow at its lower limit moves fast into it.
 TEST(RealTime, StepWithContactAndJointLimitRowsAllocatesNothing) {
   const manikin::Model model = testing::MakeManikin(1.2, 25.0);
   manikin::Data data(model);
@@ -71,7 +71,7 @@ TEST(RealTime, StepWithContactAndJointLimitRowsAllocatesNothing) {
   for (int j = 0; j < model.nj(); ++j)
     if (model.joint_names()[j].find("r_elbow") != std::string::npos && elbow < 0) elbow = j;
   ASSERT_GE(elbow, 0);
-  s.q[7 + elbow] = model.lower_limits()[elbow] + 0.06;
+  s.q[7 + elbow] = model.lower_limits()[elbow] + 0.0005;  // at its limit (default rows)
   s.v[6 + elbow] = -1.5;
   manikin::ComputeAll(model, data, s.q, s.v);
   testing::FeetOnFloor(model, data, &s);

@@ -8,6 +8,7 @@
 // sent one step earlier (in parentheses), the foot tilt, the largest torque / limit, the
 // clamped joints and the hand errors; --joints adds the fast or strongly driven joints.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -80,6 +81,10 @@ int main(int argc, char** argv) {
   const int steps = static_cast<int>(duration / h);
   const int pe = std::max(1, static_cast<int>(every / h));
   const double z0 = world->state().q(2);
+  double min_delta = 1e300, min_pz = 1e300, min_delta_t = 0;
+  int fallbacks = 0, failed = 0, limit_steps = 0;
+  std::vector<double> fx_err;
+  fx_err.reserve(static_cast<std::size_t>(steps) * 2);
   std::printf("#  t    pz    cx     cy   d/d2  lcp alpha  tank | L: n  Fz   copx  copy tilt | R: n Fz copx copy tilt | taumax clamp | ehl ehr\n");
   for (int k = 0; k < steps; ++k) {
     const auto& s = world->state();
@@ -119,6 +124,16 @@ int main(int argc, char** argv) {
       }
     }
     const auto stc = ctrl->Step(st, targets, &cmd);
+    if (cmd.diag.support_valid && cmd.diag.delta_over_d2 < min_delta) {
+      min_delta = cmd.diag.delta_over_d2;
+      min_delta_t = t;
+    }
+    min_pz = std::min(min_pz, s.q(2) / z0);
+    fallbacks += cmd.diag.lcp_fallback ? 1 : 0;
+    failed += cmd.diag.lcp_status != vh::controller::LcpStatus::kOk ? 1 : 0;
+    limit_steps += cmd.diag.lcp_limit_rows > 0 ? 1 : 0;
+    for (int f = 0; f < 2; ++f)
+      if (np[f] > 0 && prev_w[f][2] > 1) fx_err.push_back(std::abs(Fxy[f].x() - prev_w[f][0]));
     if (k % pe == 0) {
       // Bullet's forces (Fz, Fxy, cop) act during the step just taken, under the torques of
       // the previous command: they are compared with that command's prediction (prev_w).
@@ -157,5 +172,12 @@ int main(int argc, char** argv) {
     prev_w = cmd.diag.foot_wrench;
     world->Step(cmd.tau);
   }
+  std::sort(fx_err.begin(), fx_err.end());
+  auto pct = [&](double p) {
+    return fx_err.empty() ? 0.0 : fx_err[static_cast<std::size_t>(p * static_cast<double>(fx_err.size() - 1))];
+  };
+  std::printf("# summary over %d steps: min delta/d^2 %.4f at t=%.3f s, min pelvis height ratio %.3f, LCP fallbacks %d, "
+              "failures %d, steps with joint-limit rows %d, |Fx Bullet - predicted| per foot p50 %.2f p99 %.2f max %.2f N\n",
+              steps, min_delta, min_delta_t, min_pz, fallbacks, failed, limit_steps, pct(0.5), pct(0.99), pct(1.0));
   return 0;
 }

@@ -12,8 +12,7 @@
 // from the clip sampled at the simulated time -> controller step on the simulated state
 // and Bullet's foot contacts -> physics step with the torques sent. (Over DDS the gateway
 // publishes the clip's 120 Hz frames and the controller node interpolates between them, so
-// the distributed run's numbers differ slightly: min delta/d^2 with balance on -0.26 there,
-// -0.30 here, same binaries and configs.)
+// the distributed run's numbers differ slightly, same binaries and configs.)
 //
 // The oracle is Bullet: the standing height and the support limit are measured on the
 // simulated state, the controller's one-step predictions (delta_next, foot wrenches) are
@@ -418,9 +417,12 @@ TEST(DwarfBalance, WithBalanceStandsWithoutFalls) {
   EXPECT_LT(off.min_delta_over_d2, -0.001);
   // ... and already while the feet still stand (not just the meaningless values of a fall).
   EXPECT_LT(off.min_delta_over_d2_held, -0.001);
-  // Not asserted: the paper's delta >= -0.001 d^2 at every step with balance on is not met
-  // (with 20 N hand forces delta dips to about -0.27 d^2 while the toe-side centre of
-  // pressure is saturated, tests/CMakeLists.txt and controller/README.md); printed above.
+  // The paper's bound (Fig. 11), at every step. It failed (-0.30 d^2) until the joints
+  // resting on their limits (the knees locked straight, the spine on its stop) were kept
+  // from being pressed into them (balance.joint_limit_rows): Bullet's limit torques were
+  // not in the controller's model, the braking it predicted did not happen, and the CoM
+  // crept over the toes.
+  EXPECT_GE(on.min_delta_over_d2, -0.001);
 }
 
 // delta_next (the controller's prediction of delta one step ahead under the torques it
@@ -428,17 +430,17 @@ TEST(DwarfBalance, WithBalanceStandsWithoutFalls) {
 // the state Bullet simulated, over the steps where both feet are held at k and k+1 and no
 // torque was clamped at k.
 //
-// Measured (balance on, 8997 steps): |diff|/d^2 p50 3e-6, p99 1.1e-4, max 1.9e-3 (t =
-// 6.057 s). The largest errors are at steps where a foot's contact set changes (a sole
+// Measured (balance on, 8997 steps): |diff|/d^2 p50 8.6e-7, p99 6.1e-6, max 6.3e-4 (t =
+// 7.359 s). The largest errors are at steps where a foot's contact set changes (a sole
 // corner lifting or touching down: the support ellipse of step k+1 is then another one,
-// delta_next_free errs as much there) and while Bullet's joint-limit rows act (knees near
-// hyperextension, thoracic flexion resting on its limit; the controller does not model
-// them): without the limit-row steps the max is 2.6e-4. Holding delta (delta_{k+1} =
-// delta_k) errs by p99 2.6e-3, so the bounds below (p99 and max 5x the measured ones, p99
-// 5x better than holding) still demand a real prediction. Note: a plain linear
-// extrapolation of the last two deltas does as well (p99 5.8e-5, max 1.8e-3): the
-// one-step model has a small residual mismatch with Bullet's soft, 10-iteration contacts
-// even in quiet steps (p99 7e-5 where the torques change by < 0.1 N m per step).
+// delta_next_free errs as much there). Before balance.joint_limit_rows kept the joints
+// resting on their limits from being pressed into them, Bullet's limit torques were
+// missing from the model and p99 was 1.1e-4, max 1.9e-3. Holding delta (delta_{k+1} =
+// delta_k) errs by p99 1.2e-3, so the bounds below (p99 5x better than holding) still
+// demand a real prediction. Note: one step is short, so delta_next is dominated by the
+// position and velocity; a plain linear extrapolation of the last two deltas does about
+// as well (p99 6.9e-6). The acceleration the model predicts is checked through the foot
+// wrenches (PredictedFootWrenchMatchesBullet).
 TEST(DwarfBalance, DeltaNextPredictsTheSimulation) {
   const RunResult& on = BalanceOn();
   std::vector<double> err, err_nolim, err_free, err_hold, err_linear;
@@ -507,18 +509,16 @@ TEST(DwarfBalance, BaseTorquesExactlyZero) {
 // after and no torque was clamped. Centre of pressure in the sole plane from the moment
 // about the sole origin, (-My, Mx) / Fz, on both sides.
 //
-// Measured (balance on): over those 10915 foot-steps |dFz| is p50 0.001 N but p99 59 N,
-// max 130 N of a mean 124 N. The tail is what the controller's rigid-contact model does
-// not contain: (1) Bullet's joint-limit rows (in 4799 of the 9000 steps a joint is within
-// reach of its limit: the knees near hyperextension, which they hit at ~2 rad/s, e.g.
-// t = 2.358 s, where both feet take ~200 N for a few steps; thoracic flexion rests on its
-// limit for seconds); (2) a lifted sole edge touching down (2-3 -> 4 points: an impact,
-// whose penetration Bullet's ERP works off over the following steps); (3) torque jumps of
-// 4-6 N m in one step when LCP rows switch (e.g. t = 0.712 s, 0.833 s), which Bullet's
-// 10-iteration PGS with soft contacts answers with a damped +-65 N oscillation of the
-// total Fz over ~10 steps. Without (1) and other manikin contacts (7215 foot-steps):
-// |dFz| p50 0.0004 N, p99 4.2 N, max 62 N; |dCOP| p50 0.05 mm, p99 0.42 mm. The bounds
-// below are on that set, p50 25x, p99 2.4x and the COP p99 5x the measured values.
+// Measured (balance on): over those 14863 foot-steps |dFz| is p50 0.013 N, p99 17 N, max
+// 87 N of a mean 123 N; |dFxy| p99 4.7 N. The tail is what the controller's rigid-contact
+// model does not contain: (1) a lifted sole edge touching down (2-3 -> 4 points: an impact,
+// whose penetration Bullet's ERP works off over the following steps); (2) a knee reaching
+// its hyperextension limit (an impact the controller leaves to the simulator); (3) torque
+// jumps of 4-6 N m in one step when LCP rows switch, which Bullet's 10-iteration PGS with
+// soft contacts answers with a damped oscillation of the total Fz over ~10 steps. Without
+// the steps where Bullet has a joint-limit row and other manikin contacts (5104
+// foot-steps): |dFz| p50 0.0002 N, p99 5.9 N; |dCOP| p50 0.07 mm, p99 0.37 mm. The bounds
+// on that set are p50 50x, p99 1.7x and the COP p99 5x the measured values.
 TEST(DwarfBalance, PredictedFootWrenchMatchesBullet) {
   const RunResult& on = BalanceOn();
   struct Errors {
@@ -574,8 +574,18 @@ TEST(DwarfBalance, PredictedFootWrenchMatchesBullet) {
   RecordProperty("foot_fz_err_max_N", std::to_string(clean.max_fz));
   RecordProperty("foot_cop_err_p99_mm", std::to_string(1e3 * Percentile(clean.cop, 0.99)));
   RecordProperty("foot_fz_err_p99_N_incl_limits", std::to_string(Percentile(all.fz, 0.99)));
-  ASSERT_GT(clean.fz.size(), 5000u);
+  RecordProperty("foot_fxy_err_p99_N_incl_limits", std::to_string(Percentile(all.fxy, 0.99)));
+  ASSERT_GT(clean.fz.size(), 4000u);
   EXPECT_LE(Percentile(clean.fz, 0.5), 0.01);
   EXPECT_LE(Percentile(clean.fz, 0.99), 10.0);
   EXPECT_LE(Percentile(clean.cop, 0.99), 2e-3);
+  // Including the steps with a joint on its limit: the controller presses none into its
+  // limit (balance.joint_limit_rows), so Bullet's limit rows carry no torque the model
+  // misses. With those rows off, p99 was |dFz| 59 N, |dFxy| 19 N, |dCOP| 46 mm (the
+  // predicted braking that never came, and delta fell to -0.30 d^2); with them 17 N,
+  // 4.7 N, 9.5 mm.
+  ASSERT_GT(all.fz.size(), 10000u);
+  EXPECT_LE(Percentile(all.fz, 0.99), 30.0);
+  EXPECT_LE(Percentile(all.fxy, 0.99), 10.0);
+  EXPECT_LE(Percentile(all.cop, 0.99), 20e-3);
 }

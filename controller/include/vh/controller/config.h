@@ -113,14 +113,21 @@ struct BalanceConfig {
   /// [1e-3, 1e4]: the centre-of-pressure rows are not met by pressing the foot down.
   double normal_slack_N = 20.0;
   double friction = 0.5;        ///< [0.05, 2]
-  /// Joint-limit rows: a joint predicted (over the braking horizon) closer than
-  /// joint_margin_rad to a position limit gets a row that stops it there, so that the
-  /// simulator's own limit never engages and the controller's model stays true. Off by
-  /// default: on a 1.75 m avatar ~40 joints sit near a limit in the neutral pose, and the
-  /// many soft rows fought the contact rows (the avatar fell in drill_guide).
-  bool joint_limit_rows = false;
-  double joint_margin_rad = 0.03;      ///< [0, 0.5]
-  double joint_activation_rad = 0.08;  ///< [0, 2]: rows only for joints this close
+  /// Joint-limit rows: a joint predicted (over joint_brake_time_s) closer than
+  /// joint_margin_rad to a position limit gets a row that keeps it there, so that the
+  /// simulator's own limit never has to push and the controller's model stays true. The
+  /// default rows act only on joints at a limit (activation 0.002 rad, no margin, one-step
+  /// prediction): a dwarf's knees locked straight and its spine leaning on its stop were
+  /// pressed into their limits, Bullet's limit torques were missing from the model, the
+  /// predicted braking ground force was 20 N off and delta drifted to -0.3 d^2. Wider
+  /// settings (a margin, a braking time) stop joints short of their limits; on a 1.75 m
+  /// avatar ~40 joints sit within 0.08 rad of a limit and such soft rows fought the
+  /// contact rows.
+  bool joint_limit_rows = true;
+  double joint_margin_rad = 0.0;        ///< [0, 0.5]
+  double joint_activation_rad = 0.002;  ///< [0, 2]: rows only for joints this close
+  /// Braking time of the joint-limit rows [0, 1] s, as brake_time_s for the CoM.
+  double joint_brake_time_s = 0.0;
   /// Constraint force mixing of the LCP (relative to each row's diagonal) [0, 1].
   double cfm = 0.02;
   double cfm_contact = 1e-4;  ///< the same for the contact-wrench rows [0, 1]
