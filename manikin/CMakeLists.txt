@@ -4,7 +4,7 @@ find_package(urdfdom REQUIRED)
 find_library(VH_TINYXML_LIB tinyxml REQUIRED)
 
 set(VH_MANIKIN_SOURCES src/roles.cpp)
-foreach(f model.cpp urdf_loader.cpp urdf_writer.cpp role_map.cpp dynamics.cpp anthropometry.cpp mjcf.cpp)
+foreach(f model.cpp urdf_loader.cpp urdf_writer.cpp role_map.cpp dynamics.cpp tree_inverse.cpp anthropometry.cpp mjcf.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${f})
     list(APPEND VH_MANIKIN_SOURCES src/${f})
   endif()
@@ -23,6 +23,7 @@ target_link_libraries(vh-manikin PRIVATE vh::manikin CLI11::CLI11 spdlog::spdlog
 # ---- tests ----
 vh_test(manikin_dynamics_fd_test SOURCES test/dynamics_fd_test.cpp LIBS vh::manikin TIMEOUT 120)
 vh_test(manikin_pendulum_test SOURCES test/pendulum_test.cpp LIBS vh::manikin)
+vh_test(manikin_tree_inverse_test SOURCES test/tree_inverse_test.cpp LIBS vh::manikin)
 
 # Bullet in double precision, for the oracle test only (TRAPS.md: the float64 config).
 find_package(Bullet REQUIRED CONFIG CONFIGS BulletConfig-float64.cmake)

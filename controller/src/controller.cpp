@@ -10,6 +10,7 @@
 #include "vh/controller/task_space.h"
 #include "vh/manikin/dynamics.h"
 #include "vh/manikin/model.h"
+#include "vh/manikin/tree_inverse.h"
 
 namespace vh::controller {
 
@@ -74,6 +75,7 @@ struct Controller::Impl {
 
   // Dynamics workspace.
   Eigen::LLT<MatrixXd> llt;
+  manikin::TreeInverse tree;
   MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, Mlcp;
   VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gvec, tau_free,
       tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, gamma_low_pass,
@@ -97,7 +99,7 @@ struct Controller::Impl {
   std::array<Eigen::Vector2d, 2 * kMaxFootContactPoints> pts;
 
   Impl(const manikin::Model& m, const ControllerConfig& c)
-      : model(m), cfg(c), data(m), nv(m.nv()), nj(m.nj()), h(c.step_s), llt(m.nv()) {}
+      : model(m), cfg(c), data(m), nv(m.nv()), nj(m.nj()), h(c.step_s), llt(m.nv()), tree(m) {}
 
   void Allocate() {
     const int max_rows = 6 * static_cast<int>(tasks.size()) + 1;
@@ -457,9 +459,16 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   const int nc = im.nc;
 
   // ---- contact-consistent inverse inertia A and drift c -----------------------------------
-  im.llt.compute(data.M);
-  im.Minv.setIdentity();
-  im.llt.solveInPlace(im.Minv);
+  // M^-1 through the tree (manikin::TreeInverse: no fill-in, ~5x fewer operations than a
+  // dense Cholesky and two triangular solves); the dense path only if a pivot is not
+  // positive.
+  if (im.tree.Factor(data.M)) {
+    im.tree.Inverse(im.Minv);
+  } else {
+    im.llt.compute(data.M);
+    im.Minv.setIdentity();
+    im.llt.solveInPlace(im.Minv);
+  }
   im.A = im.Minv;
   im.c.setZero();
   if (nc > 0) {

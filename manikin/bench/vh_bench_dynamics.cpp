@@ -17,6 +17,7 @@
 #include "vh/manikin/anthropometry.h"
 #include "vh/manikin/dynamics.h"
 #include "vh/manikin/mjcf.h"
+#include "vh/manikin/tree_inverse.h"
 
 namespace {
 
@@ -188,6 +189,30 @@ void Bench(const std::string& label, const Model& model, double target_ms, std::
           mj_jac(m, md, jacp.data(), jacr.data(), point, b);
           g_sink = jacp[6];
         }
+      });
+  // M^-1 from M (both sides start from their assembled mass matrix, computed once here):
+  // ours TreeInverse (tree LTDL + column sums), MuJoCo's sparse LTDL (mj_factorM) and
+  // mj_solveM on the nv columns of the identity.
+  ForwardKinematics(model, d, q);
+  ComputeMassMatrix(model, d);
+  mj_kinematics(m, md);
+  mj_comPos(m, md);
+  mj_crb(m, md);
+  TreeInverse tree(model);
+  Eigen::MatrixXd Minv(model.nv(), model.nv());
+  std::vector<mjtNum> eye(static_cast<size_t>(m->nv * m->nv), 0.0), inv(eye.size());
+  for (int i = 0; i < m->nv; ++i) eye[static_cast<size_t>(i * m->nv + i)] = 1.0;
+  add(
+      "mass_inverse",
+      [&] {
+        tree.Factor(d.M);
+        tree.Inverse(Minv);
+        g_sink = Minv(6, 6);
+      },
+      [&] {
+        mj_factorM(m, md);
+        mj_solveM(m, md, inv.data(), eye.data(), m->nv);
+        g_sink = inv[static_cast<size_t>(6 * m->nv + 6)];
       });
   mj_deleteData(md);
   mj_deleteModel(m);

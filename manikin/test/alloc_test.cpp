@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "test_models.h"
+#include "vh/manikin/tree_inverse.h"
 #include "vh/testing/alloc_counter.h"
 
 namespace vh::manikin {
@@ -24,6 +25,8 @@ TEST(Allocation, RealTimeCallsAllocateNothing) {
     Eigen::Matrix<double, 6, 1> a;
     Eigen::Vector3d ac;
     const int hand = m.RoleLink(Role::kLeftHand);
+    TreeInverse tree(m);
+    Eigen::MatrixXd Minv(m.nv(), m.nv());
     Eigen::internal::set_is_malloc_allowed(false);
     vh::testing::AllocationScope scope;
     ForwardKinematics(m, d, q, v);
@@ -41,10 +44,13 @@ TEST(Allocation, RealTimeCallsAllocateNothing) {
     ComJdotV(m, d, ac);
     Integrate(m, q, v, 1e-3, q_out);
     Difference(m, q, q_out, dv);
+    const bool factored = tree.Factor(d.M);
+    tree.Inverse(Minv);
     const auto count = scope.Count();
     Eigen::internal::set_is_malloc_allowed(true);
     EXPECT_EQ(count, 0u) << name;
     EXPECT_TRUE(d.M.allFinite());
+    EXPECT_TRUE(factored) << name;
   }
 }
 
