@@ -20,7 +20,7 @@ controller:
   coriolis_compensation: false   # not power-neutral: off keeps the loop passive
   passivity: {tank_capacity_J: 0.5, tank_initial_J: 0.0}
   stiffness_limit: 0.1      # k <= 0.1 m_eff / h^2 per axis (discrete-time stability)
-  damping_limit: 0.4        # d <= 0.4 m_eff / h
+  damping_limit: 0.4        # d <= 0.4 m_eff / h (the scenarios use 0.2: robust to command delay)
   moment_length_m: 0.02     # contact wrench split: foot moments weighted by 1/L^2
   damping: {ratio_threshold: 1.0e-3, max_damping: 1.0e-2}   # damped priorities
   # contacts (DESIGN): every task force's base part J_b^T F is realised through the feet;

@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
   app.add_option("--mode", mode, "0: the clip; 1: hands pushed forward by --off over 1 s")->capture_default_str();
   app.add_option("--off", off, "hand offset of --mode 1 [m]")->capture_default_str();
   app.add_option("--roles", roles, "comma list of core roles kept: pelvis,torso,head,lh,rh,lf,rf");
+  int delay = 0;
+  app.add_option("--delay", delay, "steps of command delay: 1 steps physics with the answer to the previous state (the pipelined lockstep)")
+      ->check(CLI::Range(0, 1))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   const auto pcfg = vh::physics::LoadNodeConfig((fs::path(vdir) / "physics.yaml").string());
   auto parts = vh::physics::LoadNodeParts(pcfg);
@@ -84,6 +87,7 @@ int main(int argc, char** argv) {
   double min_delta = 1e300, min_pz = 1e300, min_delta_t = 0;
   int fallbacks = 0, failed = 0, limit_steps = 0;
   std::vector<double> fx_err;
+  Eigen::VectorXd prev_tau = Eigen::VectorXd::Zero(model.nj());
   fx_err.reserve(static_cast<std::size_t>(steps) * 2);
   std::printf("#  t    pz    cx     cy   d/d2  lcp alpha  tank | L: n  Fz   copx  copy tilt | R: n Fz copx copy tilt | taumax clamp | ehl ehr\n");
   for (int k = 0; k < steps; ++k) {
@@ -170,7 +174,13 @@ int main(int argc, char** argv) {
       }
     }
     prev_w = cmd.diag.foot_wrench;
-    world->Step(cmd.tau);
+    if (delay == 0 || k == 0) {
+      world->Step(cmd.tau);
+      prev_tau = cmd.tau;
+    } else {
+      world->Step(prev_tau);
+      prev_tau = cmd.tau;
+    }
   }
   std::sort(fx_err.begin(), fx_err.end());
   auto pct = [&](double p) {

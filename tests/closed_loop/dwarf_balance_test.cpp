@@ -264,8 +264,11 @@ int MeasuredFootWrenches(const vh::manikin::Model& model, const vh::physics::Wor
   return others;
 }
 
-RunResult RunVariant(const std::string& variant) {
-  const fs::path dir = fs::temp_directory_path() / ("vh-closed-loop-" + std::to_string(getpid()) + "-" + variant);
+// delay_steps 1: physics steps with the command that answered the previous state (what a
+// realtime run does whenever the controller's answer misses its period).
+RunResult RunVariant(const std::string& variant, int delay_steps = 0) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("vh-closed-loop-" + std::to_string(getpid()) + "-" + variant + "-" + std::to_string(delay_steps));
   struct RemoveOnExit {
     fs::path p;
     ~RemoveOnExit() {
@@ -298,6 +301,7 @@ RunResult RunVariant(const std::string& variant) {
   r.steps = static_cast<int>(std::llround(vf.duration_s / h));
   r.rec.resize(static_cast<std::size_t>(r.steps));
   r.limit_steps.assign(static_cast<std::size_t>(nj), 0);
+  Eigen::VectorXd applied = Eigen::VectorXd::Zero(nj);
   r.joint_names = model.joint_names();
   std::array<int, 2> points{};
   std::array<Wrench, 2> unused{};
@@ -352,7 +356,9 @@ RunResult RunVariant(const std::string& variant) {
     e.dtau = k == 0 ? 0.0 : (cmd.tau - tau_prev).cwiseAbs().maxCoeff();
     tau_prev = cmd.tau;
     const auto clamped_before = world->counters().clamped_torques;
-    if (world->Step(cmd.tau) != vh::physics::StepStatus::kOk) ++r.world_not_ok;
+    if (delay_steps == 0 || k == 0) applied = cmd.tau;
+    if (world->Step(applied) != vh::physics::StepStatus::kOk) ++r.world_not_ok;
+    if (delay_steps > 0) applied = cmd.tau;
     e.world_clamped = world->counters().clamped_torques != clamped_before;
     e.other_contacts = MeasuredFootWrenches(model, *world, &e.measured, &points);
     e.points_after = points;
@@ -374,6 +380,10 @@ const RunResult& BalanceOn() {
 }
 const RunResult& BalanceOff() {
   static const RunResult r = RunVariant("balance_off");
+  return r;
+}
+const RunResult& BalanceOnDelayed() {
+  static const RunResult r = RunVariant("balance_on", 1);
   return r;
 }
 
@@ -422,6 +432,21 @@ TEST(DwarfBalance, WithBalanceStandsWithoutFalls) {
   // from being pressed into them (balance.joint_limit_rows): Bullet's limit torques were
   // not in the controller's model, the braking it predicted did not happen, and the CoM
   // crept over the toes.
+  EXPECT_GE(on.min_delta_over_d2, -0.001);
+}
+
+// One step of command delay (each command applied a step late, as in a realtime run whose
+// controller misses its period) must not destabilise the loop. It did: with damping_limit
+// 0.4 (the default) the pelvis task's and the posture's dampers on the lumbar and hips added
+// up, on the pelvis's pitch, to more than the delayed discrete damper tolerates (d h / m < 1,
+// against 2 without delay); the dwarf left the ground within 50 ms. With the scenario's 0.2
+// it stands and keeps the paper's bound.
+TEST(DwarfBalance, OneStepOfCommandDelayStaysBalanced) {
+  const RunResult& on = BalanceOnDelayed();
+  std::printf("balance on, commands one step late: pelvis min/standing %.4f, min delta/d^2 %.4f\n",
+              on.min_pelvis_z / on.standing_pelvis_z, on.min_delta_over_d2);
+  EXPECT_EQ(on.world_not_ok, 0);
+  EXPECT_GE(on.min_pelvis_z, 0.8 * on.standing_pelvis_z);
   EXPECT_GE(on.min_delta_over_d2, -0.001);
 }
 

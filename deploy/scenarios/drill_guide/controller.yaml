@@ -6,6 +6,9 @@ node:
   state_wait_s: 2.0
 controller:
   step_s: 0.001
+  # Dampers at most 0.2 m_eff / h (default 0.4): with 0.4 one step of command delay (a
+  # missed realtime period) made the dwarf unstable (controller/README.md, gain limits).
+  damping_limit: 0.2
   gravity_compensation: true
   # The guides' stiffness is capped by the lightest axis of the hand (its roll); at the
   # default 0.1 the fixed-orientation guide held the drill (whose weight is not in the

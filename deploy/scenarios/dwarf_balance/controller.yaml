@@ -6,6 +6,9 @@ node:
   state_wait_s: 2.0
 controller:
   step_s: 0.001
+  # Dampers at most 0.2 m_eff / h (default 0.4): with 0.4 one step of command delay (a
+  # missed realtime period) made the dwarf unstable (controller/README.md, gain limits).
+  damping_limit: 0.2
   gravity_compensation: true
   # Task forces as joint torques only: their base part would be pushed off the ground by
   # the legs like an external pull at the hand (controller/README.md).

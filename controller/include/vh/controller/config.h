@@ -176,7 +176,12 @@ struct ControllerConfig {
   /// (task axes, guides, posture joints) is limited at Create to k <= stiffness_limit *
   /// m / h^2 and d <= damping_limit * m / h, m = the smallest effective inertia of that
   /// axis (1 / (J M^-1 J^T)_ii at the neutral pose, all other joints free). Constant
-  /// gains, so the springs keep their potentials. 0 disables a limit.
+  /// gains, so the springs keep their potentials. 0 disables a limit. A command that
+  /// arrives a step late needs less: a delayed discrete damper needs d h / m < 1, not 2,
+  /// and several dampers can act on one mode. At 0.4 the pelvis task and the posture on
+  /// the lumbar and hips together made the dwarf unstable with one step of delay; the
+  /// scenarios use 0.2. (The default stays 0.4: at 0.2 the passivity test without gravity
+  /// compensation, posture kp 800, gains energy; not understood yet.)
   double stiffness_limit = 0.1;
   double damping_limit = 0.4;
   /// Contact wrench distribution: moments weighted by 1/length^2 against forces.
