@@ -625,6 +625,8 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   if (p_x * h > budget) alpha = std::max(0.0, budget / (p_x * h));
   im.tank = std::clamp(im.tank + h * (dissipation - alpha * p_x), 0.0, cfg.tank_capacity_J);
   dg.passivity_scale = alpha;
+  dg.dissipation_W = dissipation;
+  dg.projection_power_W = p_x;
   dg.tank_J = im.tank;
   dg.spring_energy_J = energy;
   im.gamma_free = im.gamma_pass + alpha * im.tmp_nv;

@@ -1,5 +1,7 @@
 #include "vh/controller/task_space.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 
@@ -19,20 +21,37 @@ double RotationAngle(const Eigen::Matrix3d& R) {
 
 Eigen::Vector3d SaturatedSpring(const Eigen::Matrix3d& K, const Eigen::Vector3d& e, double f_max,
                                 double* energy, double* scale) noexcept {
+  // Saturated in the spring's own metric s = sqrt(e^T K e): V = s^2 / 2 up to s = c, then
+  // c s - c^2 / 2, so the force dV/de = min(1, c / s) K e is a gradient for any symmetric K
+  // (a plain |K e| clamp is not when K is anisotropic: it pumped energy into the closed
+  // loop). c = f_max / sqrt(lambda_max(K)) keeps |force| <= f_max, reached along the
+  // stiffest axis; for K = k I this is exactly f_max e / |e| beyond |e| = f_max / k.
   const Eigen::Vector3d f = K * e;
-  const double fn = f.norm();
-  if (f_max <= 0.0 || fn <= f_max) {
-    *energy += 0.5 * e.dot(f);
+  const double s2 = std::max(0.0, e.dot(f));
+  if (f_max <= 0.0) {
+    *energy += 0.5 * s2;
     if (scale) *scale = 1.0;
     return f;
   }
-  if (scale) *scale = f_max / fn;
-  // Beyond e_s = f_max / k the spring pulls with the constant force f_max along K e:
-  // V = f_max |e| - f_max^2 / (2 k), k = |K e| / |e| (exact for isotropic K).
-  const double en = e.norm();
-  const double k = fn / std::max(en, 1e-300);
-  *energy += f_max * en - 0.5 * f_max * f_max / k;
-  return f * (f_max / fn);
+  double lmax;
+  if (K.isDiagonal(0.0)) {
+    lmax = K.diagonal().maxCoeff();
+  } else {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(K, Eigen::EigenvaluesOnly);
+    lmax = es.eigenvalues()[2];
+  }
+  const double c = lmax > 0.0 ? f_max / std::sqrt(lmax) : 0.0;
+  const double sn = std::sqrt(s2);
+  if (sn <= c) {
+    *energy += 0.5 * s2;
+    if (scale) *scale = 1.0;
+    return f;
+  }
+  const double a = c / sn;
+  *energy += c * sn - 0.5 * c * c;
+  if (scale) *scale = a;
+  return a * f;
 }
 
 double OrientationSpring(const Eigen::Vector3d& k, const Eigen::Matrix3d& R_t,

@@ -192,6 +192,47 @@ TEST(Springs, OrientationTorqueIsMinusTheGradientOfItsPotential) {
   EXPECT_NEAR((tau + Rt * k.cwiseProduct(th)).norm(), 0.0, 1e-4);  // second order in theta
 }
 
+// The saturated spring is conservative for any symmetric stiffness (the force is the
+// gradient of the potential it reports, inside and beyond saturation, and for a
+// projected guide stiffness), never exceeds f_max, and for K = k I is f_max e / |e|.
+TEST(Springs, SaturatedSpringIsTheGradientOfItsPotentialAndBounded) {
+  const double f_max = 10.0;
+  const Eigen::Matrix3d Kd = Vector3d(300, 40, 120).asDiagonal();
+  const Vector3d u = Vector3d(1, 2, -1).normalized();
+  const Eigen::Matrix3d Pf = Eigen::Matrix3d::Identity() - u * u.transpose();
+  const Eigen::Matrix3d Kp = Pf * Kd * Pf;  // a guide's free-direction stiffness
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 1.0);
+  int saturated = 0;
+  for (const Eigen::Matrix3d* K : {&Kd, &Kp}) {
+    for (int trial = 0; trial < 200; ++trial) {
+      const Vector3d e = Vector3d(n(rng), n(rng), n(rng)) * (trial < 100 ? 0.01 : 0.3);
+      double V = 0.0, scale = 0.0;
+      const Vector3d f = SaturatedSpring(*K, e, f_max, &V, &scale);
+      EXPECT_LE(f.norm(), f_max * (1 + 1e-12));
+      saturated += scale < 1.0;
+      const double eps = 1e-7;
+      for (int i = 0; i < 3; ++i) {
+        Vector3d ep = e, em = e;
+        ep[i] += eps;
+        em[i] -= eps;
+        double Vp = 0.0, Vm = 0.0;
+        SaturatedSpring(*K, ep, f_max, &Vp, nullptr);
+        SaturatedSpring(*K, em, f_max, &Vm, nullptr);
+        EXPECT_NEAR(f[i], (Vp - Vm) / (2 * eps), 1e-5 * f_max) << "trial " << trial << " axis " << i;
+      }
+    }
+  }
+  EXPECT_GT(saturated, 100);  // both regimes were visited
+  // Isotropic: the familiar clamp.
+  const Vector3d e(0.2, -0.1, 0.05);
+  double V = 0.0, scale = 0.0;
+  const Vector3d f = SaturatedSpring(Eigen::Matrix3d::Identity() * 300.0, e, f_max, &V, &scale);
+  EXPECT_NEAR((f - f_max * e.normalized()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(V, f_max * e.norm() - 0.5 * f_max * f_max / 300.0, 1e-12);
+  EXPECT_NEAR(scale, f_max / (300.0 * e.norm()), 1e-12);
+}
+
 TaskConfig ToolTask() {
   TaskConfig t;
   t.name = "drill";

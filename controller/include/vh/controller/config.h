@@ -181,7 +181,9 @@ struct ControllerConfig {
   /// and several dampers can act on one mode. At 0.4 the pelvis task and the posture on
   /// the lumbar and hips together made the dwarf unstable with one step of delay; the
   /// scenarios use 0.2. (The default stays 0.4: at 0.2 the passivity test without gravity
-  /// compensation, posture kp 800, gains energy; not understood yet.)
+  /// compensation, posture kp 800, swings fast enough that torques reach their effort
+  /// limits, and a clamped torque is not the passive one: energy rises from the first
+  /// clamped step, see controller/README.md.)
   double stiffness_limit = 0.1;
   double damping_limit = 0.4;
   /// Contact wrench distribution: moments weighted by 1/length^2 against forces.

@@ -142,6 +142,8 @@ struct Diagnostics {
   double spring_energy_J = 0.0;   ///< potential of every virtual spring (tasks, guides, posture)
   double tank_J = 0.0;            ///< energy tank level
   double passivity_scale = 1.0;   ///< 1: strict priorities; < 1: projection scaled this step
+  double dissipation_W = 0.0;     ///< power the virtual dampers dissipate at this state
+  double projection_power_W = 0.0;  ///< v^T (Gamma_hier - Gamma_pass), before the scale
   int damped_rows = 0;            ///< task rows damped near a singularity
   int clamped_joints = 0;         ///< torques clamped to the effort limits
 };

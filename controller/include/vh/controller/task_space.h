@@ -56,9 +56,11 @@ TaskWrench EvaluateGuidedTask(const TaskConfig& task, const GuideConfig& guide,
 double OrientationSpring(const Eigen::Vector3d& k, const Eigen::Matrix3d& R_t,
                          const Eigen::Matrix3d& R, Eigen::Vector3d* torque) noexcept;
 
-/// Spring force K e with its magnitude saturated at f_max (0: none); adds its potential
-/// to *energy and, when scale is given, stores the factor applied to K e (1 within
-/// f_max, f_max / |K e| beyond). RT-safe.
+/// Spring force K e saturated at f_max (0: none) in the spring's metric s = sqrt(e^T K e):
+/// beyond s = f_max / sqrt(lambda_max(K)) the force is (c / s) K e, the gradient of a
+/// potential linear in s, so the spring stays conservative for any symmetric K and
+/// |force| <= f_max (for K = k I: f_max e / |e|). Adds its potential to *energy and, when
+/// scale is given, stores the factor applied to K e (1 within, c / s beyond). RT-safe.
 Eigen::Vector3d SaturatedSpring(const Eigen::Matrix3d& K, const Eigen::Vector3d& e, double f_max,
                                 double* energy, double* scale = nullptr) noexcept;
 
