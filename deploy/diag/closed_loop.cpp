@@ -7,6 +7,9 @@
 // pressure measured in Bullet next to those the controller predicted for the torques it
 // sent one step earlier (in parentheses), the foot tilt, the largest torque / limit, the
 // clamped joints and the hand errors; --joints adds the fast or strongly driven joints.
+// It ends with a summary line: min delta/d^2, min pelvis height ratio, LCP fallbacks and
+// failures, steps with joint-limit rows, and the error of the predicted horizontal foot
+// force. --delay 1 applies every command one step late (a realtime period missed).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
