@@ -78,7 +78,7 @@ struct Controller::Impl {
   manikin::TreeInverse tree;
   MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, Mlcp;
   VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gvec, tau_free,
-      tau_lcp, last_tau_lcp, gen, vdot, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, gamma_low_pass,
+      tau_lcp, last_tau_lcp, gen, vdot, vdot_free, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, gamma_low_pass,
       gamma_low_hier, tau_low, tau_shift, yact;
   MatrixXd RA, Gact;  // active rows of the first LCP pass and R_A W R_A^T
   Eigen::VectorXi act;
@@ -135,7 +135,7 @@ struct Controller::Impl {
     lam0.setZero(12);
     c.setZero(nv);
     F_all.setZero(max_rows);
-    for (VectorXd* v : {&gamma_low_pass, &gamma_low_hier, &gamma_pass, &gamma_hier, &gamma_free, &gvec, &gen, &vdot, &tmp_nv})
+    for (VectorXd* v : {&gamma_low_pass, &gamma_low_hier, &gamma_pass, &gamma_hier, &gamma_free, &gvec, &gen, &vdot, &vdot_free, &tmp_nv})
       v->setZero(nv);
     for (VectorXd* v : {&tau_free, &tau_lcp, &last_tau_lcp, &tau_low, &tau_shift}) v->setZero(nj);
     qlcp.setZero(max_lcp_rows);
@@ -671,21 +671,26 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   Eigen::Vector3d jdv_com;
   manikin::ComJdotV(im.model, data, jdv_com);
   const Eigen::Vector2d xd = data.com_velocity.head<2>();
-  auto predict = [&](const VectorXd& tau, double tv, double ta) -> Eigen::Vector2d {
+  // Feet-held acceleration under joint torques tau, and the CoM predicted from it.
+  auto accel = [&](const VectorXd& tau, VectorXd& vdot) {
     im.gen.head<6>().setZero();
     im.gen.tail(nj) = tau;
     im.tmp_nv = im.gen - data.bias;
-    im.vdot.noalias() = im.A * im.tmp_nv;
-    im.vdot += im.c;
-    const Eigen::Vector2d xdd = Jxy * im.vdot;
+    vdot.noalias() = im.A * im.tmp_nv;
+    vdot += im.c;
+  };
+  auto predict = [&](const VectorXd& vdot, double tv, double ta) -> Eigen::Vector2d {
+    const Eigen::Vector2d xdd = Jxy * vdot;
     return com_xy + tv * xd + ta * ta * xdd + 0.5 * tv * tv * jdv_com.head<2>();
   };
+  // The free motion (no LCP torque), shared by delta_next_free and the rows below.
+  accel(im.tau_free, im.vdot_free);
   if (support_ok) {
     dg.delta = delta_at(com_xy);
     dg.d = ellipse ? ell.d : 0.0;
     const double ref = ellipse ? ell.d * ell.d : poly.Margin(poly.centroid);
     dg.delta_over_d2 = ref > 0 ? dg.delta / ref : 0.0;
-    dg.delta_next_free = delta_at(predict(im.tau_free, h, h));
+    dg.delta_next_free = delta_at(predict(im.vdot_free, h, h));
   }
   // Rows of the LCP, all in joint-torque space: w_i = r_i^T (tau_free + tau_lcp) + s_i
   // with tau_lcp = W R^T z (the minimum weighted-norm joint torque acting on the rows), so
@@ -700,7 +705,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     const double tb = cfg.balance.brake_time_s;
     const double tv = h + 2.0 * tb, ta = h + tb;
     if (support_ok) {
-      const Eigen::Vector2d xp = predict(im.tau_free, tv, ta);
+      const Eigen::Vector2d xp = predict(im.vdot_free, tv, ta);
       dg.com_predicted_xy = xp;
       int nd = 0;
       if (ellipse) {
@@ -776,24 +781,19 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     //     (T from joint_brake_time_s; the default, 0, is the one-step prediction).
     dg.lcp_limit_rows = 0;
     if (cfg.balance.joint_limit_rows) {
-      im.gen.head<6>().setZero();
-      im.gen.tail(nj) = im.tau_free;
-      im.tmp_nv = im.gen - data.bias;
-      im.vdot.noalias() = im.A * im.tmp_nv;
-      im.vdot += im.c;
       const auto& lo = im.model.lower_limits();
       const auto& hi = im.model.upper_limits();
       const double jm = cfg.balance.joint_margin_rad, act = cfg.balance.joint_activation_rad;
       const double tbj = cfg.balance.joint_brake_time_s;
-      const double tv = h + 2.0 * tbj, ta = h + tbj;
+      const double tvj = h + 2.0 * tbj, taj = h + tbj;
       for (int j = 0; j < nj && m + 2 <= im.max_lcp_rows; ++j) {
         if (!(hi[j] > lo[j])) continue;
         const double qj = s.q[7 + j];
-        const double qp = qj + tv * v[6 + j] + ta * ta * im.vdot[6 + j];
+        const double qp = qj + tvj * v[6 + j] + taj * taj * im.vdot_free[6 + j];
         const double near = std::min(std::min(qj, qp) - lo[j], hi[j] - std::max(qj, qp));
         if (near > act + jm) continue;
         if (std::min(qj, qp) - lo[j] < act + jm) {
-          im.R.row(m) = (ta * ta) * im.A.block(6 + j, 6, 1, nj);
+          im.R.row(m) = (taj * taj) * im.A.block(6 + j, 6, 1, nj);
           // Never pushed away from where it coasts to in one step: q' >= min(q + h v,
           // lo + margin). A joint resting on its limit (a knee locked straight, a spine
           // leaning back on its stop) is not pressed into it: the simulator's limit would
@@ -805,7 +805,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
           ++dg.lcp_limit_rows;
         }
         if (hi[j] - std::max(qj, qp) < act + jm) {
-          im.R.row(m) = -(ta * ta) * im.A.block(6 + j, 6, 1, nj);
+          im.R.row(m) = -(taj * taj) * im.A.block(6 + j, 6, 1, nj);
           im.qlcp[m] = std::max(qj + h * v[6 + j], hi[j] - jm) - qp;
           ++m;
           ++dg.lcp_limit_rows;
@@ -928,7 +928,10 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
     dg.foot_wrench[f].head<3>() = Rs.transpose() * lw.head<3>();
     dg.foot_wrench[f].tail<3>() = Rs.transpose() * lw.tail<3>();
   }
-  if (support_ok) dg.delta_next = delta_at(predict(out->tau, h, h));
+  if (support_ok) {
+    accel(out->tau, im.vdot);
+    dg.delta_next = delta_at(predict(im.vdot, h, h));
+  }
   else dg.delta_next = dg.delta = dg.delta_over_d2 = dg.delta_next_free = 0.0;
   dg.num_guides = static_cast<int>(im.guides.size());
   // Haptic feedback: the guide wrench of the exo's task, and its joint-space image.

@@ -177,13 +177,8 @@ int main(int argc, char** argv) {
       }
     }
     prev_w = cmd.diag.foot_wrench;
-    if (delay == 0 || k == 0) {
-      world->Step(cmd.tau);
-      prev_tau = cmd.tau;
-    } else {
-      world->Step(prev_tau);
-      prev_tau = cmd.tau;
-    }
+    world->Step(delay > 0 && k > 0 ? prev_tau : cmd.tau);
+    prev_tau = cmd.tau;
   }
   std::sort(fx_err.begin(), fx_err.end());
   auto pct = [&](double p) {

@@ -31,7 +31,6 @@ TreeInverse::TreeInverse(const Model& model) : nv_(model.nv()) {
 // chain of an ancestor i = chain(k)[p] is the tail chain(k)[p..], so every update below is a
 // contiguous a*x + y on these compressed rows (no index chasing in the inner loops).
 bool TreeInverse::Factor(const Eigen::Ref<const Eigen::MatrixXd>& M) noexcept {
-  for (int c = 0; c < static_cast<int>(chain_.size()); ++c) rows_[c] = 0.0;
   for (int k = 0; k < nv_; ++k) {
     const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
     for (int c = b; c < e; ++c) rows_[c] = M(k, chain_[static_cast<size_t>(c)]);  // lower triangle

@@ -356,9 +356,9 @@ RunResult RunVariant(const std::string& variant, int delay_steps = 0) {
     e.dtau = k == 0 ? 0.0 : (cmd.tau - tau_prev).cwiseAbs().maxCoeff();
     tau_prev = cmd.tau;
     const auto clamped_before = world->counters().clamped_torques;
-    if (delay_steps == 0 || k == 0) applied = cmd.tau;
-    if (world->Step(applied) != vh::physics::StepStatus::kOk) ++r.world_not_ok;
-    if (delay_steps > 0) applied = cmd.tau;
+    const Eigen::VectorXd& tau = delay_steps > 0 && k > 0 ? applied : cmd.tau;  // the last answer
+    if (world->Step(tau) != vh::physics::StepStatus::kOk) ++r.world_not_ok;
+    applied = cmd.tau;
     e.world_clamped = world->counters().clamped_torques != clamped_before;
     e.other_contacts = MeasuredFootWrenches(model, *world, &e.measured, &points);
     e.points_after = points;
