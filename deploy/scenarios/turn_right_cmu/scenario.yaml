@@ -31,7 +31,7 @@ variants:
       controller:
         controller:
           # The stepping options measured best on the real clips (controller/README.md,
-          # "Stepping"); walk_cmu keeps the defaults, under which its 1.20 m avatar stands.
+          # "Stepping"), the same in every real-clip scenario.
           stepping: {enabled: true, unload_max_s: 2.5, use_capture_point: true,
                      pelvis_follow_accel_mps2: 2, pelvis_follow_com: true,
                      catch_after_s: 0.02}

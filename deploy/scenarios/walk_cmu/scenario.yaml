@@ -29,7 +29,16 @@ variants:
     overrides:
       controller:
         controller:
-          stepping: {enabled: true}
+          # The stepping options measured best on the real clips (controller/README.md,
+          # "Stepping"), the same in every real-clip scenario.
+          stepping: {enabled: true, unload_max_s: 2.5, use_capture_point: true,
+                     pelvis_follow_accel_mps2: 2, pelvis_follow_com: true,
+                     catch_after_s: 0.02}
+          balance: {criterion: capture_point}
+          # A foot's yaw moment weighted as 0.05 m of force, not 0.02 m (controller/README.md,
+          # "Stepping"): the tasks' yaw moments in a turn were realised as opposite
+          # horizontal forces on the feet that a landing foot could not hold.
+          moment_length_yaw_m: 0.05
 probe:
   fall_ratio: 0.8
 plots:
