@@ -137,7 +137,7 @@ cmd_bench() {
   for n in "${names[@]}"; do
     # Minutes of real time each, so never part of "all": ./vh bench realtime, ./vh bench soak.
     if [ "$n" = realtime ] || [ "$n" = soak ]; then
-      cmd_build vh_demo_programs vh-fault-watch >/dev/null
+      cmd_build vh_demo_programs vh-fault-watch vh-machine-probe >/dev/null
       log "benchmark $n"
       if [ "$n" = realtime ]; then
         /usr/bin/python3 "$ROOT/tests/faults/soak.py" --bin "$BUILD/bin" --root "$ROOT" --realtime --minutes 10 \
@@ -171,7 +171,7 @@ case "$c" in
   demo) cmd_demo "$@" ;;
   bench) cmd_bench "$@" ;;
   launch) cmd_launch "$@" ;;
-  soak) cmd_build vh_demo_programs vh-fault-watch; exec /usr/bin/python3 "$ROOT/tests/faults/soak.py" --bin "$BUILD/bin" --root "$ROOT" "$@" ;;
+  soak) cmd_build vh_demo_programs vh-fault-watch vh-machine-probe; exec /usr/bin/python3 "$ROOT/tests/faults/soak.py" --bin "$BUILD/bin" --root "$ROOT" "$@" ;;
   security) exec /usr/bin/python3 "$ROOT/deploy/security/vh_security.py" "$@" ;;
   help|-h|--help) usage ;;
   *) usage; die "unknown command '$c'" ;;

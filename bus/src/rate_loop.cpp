@@ -7,8 +7,12 @@
 #include <sys/mman.h>
 #include <time.h>
 
+#include <spdlog/spdlog.h>
+
 #include <cerrno>
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
@@ -106,8 +110,11 @@ bool RateLoop::WaitNext() noexcept {
   std::int64_t now = MonotonicNs();
   if (last_wake_ns_ != 0) {
     const std::int64_t work = now - last_wake_ns_;
-    if (2 * work > period_ns_) long_iterations_.fetch_add(1, std::memory_order_relaxed);
     const auto us = static_cast<std::uint64_t>(work / 1000);
+    if (2 * work > period_ns_) {
+      long_iterations_.fetch_add(1, std::memory_order_relaxed);
+      events_.Push(kLoopLongIteration, now, us);
+    }
     if (us > work_max_us_.load(std::memory_order_relaxed)) work_max_us_.store(us, std::memory_order_relaxed);
   }
   if (now > next_ns_) {
@@ -122,13 +129,56 @@ bool RateLoop::WaitNext() noexcept {
   }
   last_wake_ns_ = MonotonicNs();
   const std::int64_t late = last_wake_ns_ - next_ns_;
-  if (4 * late > period_ns_) late_wakes_.fetch_add(1, std::memory_order_relaxed);
   const auto late_us = static_cast<std::uint64_t>(std::max<std::int64_t>(late, 0) / 1000);
+  if (4 * late > period_ns_) {
+    late_wakes_.fetch_add(1, std::memory_order_relaxed);
+    events_.Push(kLoopLateWake, last_wake_ns_, late_us);
+  }
   if (late_us > wake_late_max_us_.load(std::memory_order_relaxed))
     wake_late_max_us_.store(late_us, std::memory_order_relaxed);
   next_ns_ += period_ns_;
   ++iterations_;
   return !StopRequested();
+}
+
+}  // namespace vh::bus
+
+namespace vh::bus {
+
+LoopEventLog::LoopEventLog(const RateLoop& loop, std::string name)
+    : loop_(loop), name_(std::move(name)) {
+  thread_ = std::thread([this] {
+    // Created by a loop thread that may be SCHED_FIFO: printing must never compete with it.
+    sched_param sp{};
+    sp.sched_priority = 0;
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+    while (!stop_.load(std::memory_order_relaxed)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      Drain();
+    }
+  });
+}
+
+LoopEventLog::~LoopEventLog() {
+  stop_.store(true, std::memory_order_relaxed);
+  thread_.join();
+  Drain();
+}
+
+void LoopEventLog::Drain() {
+  std::string line;
+  std::uint64_t n = 0;
+  const std::uint64_t lost = loop_.events().Drain(&cursor_, [&](const Event& e) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), " %s@%.6f:%llu", e.kind == kLoopLateWake ? "late" : "long",
+                  double(e.t_ns) * 1e-9, static_cast<unsigned long long>(e.value));
+    line += buf;
+    ++n;
+  });
+  if (n > 0) spdlog::info("{}: loop_events{}", name_, line);
+  if (lost > 0) spdlog::warn("{}: loop_events_lost {}", name_, lost);
+  printed_.fetch_add(n, std::memory_order_relaxed);
+  lost_.fetch_add(lost, std::memory_order_relaxed);
 }
 
 }  // namespace vh::bus

@@ -13,7 +13,7 @@ add_dependencies(dds_process_test vh-bus-peer)
 set_tests_properties(dds_process_test PROPERTIES RUN_SERIAL TRUE)
 vh_test(dds_udp_test SOURCES dds_udp_test.cpp LIBS vh::bus vh::alloc_counter TIMEOUT 60)
 add_dependencies(dds_udp_test vh-bus-peer)
-vh_test(bus_helpers_test SOURCES helpers_test.cpp LIBS vh::bus TIMEOUT 60)
+vh_test(bus_helpers_test SOURCES helpers_test.cpp LIBS vh::bus vh::alloc_counter TIMEOUT 60)
 vh_test(qos_files_test SOURCES qos_files_test.cpp LIBS vh::bus TIMEOUT 30)
 vh_test(bus_digest_test SOURCES digest_test.cpp LIBS vh::bus vh::alloc_counter TIMEOUT 30)
 # The DDS-Security sets (secure, secure-udp) with material from deploy/security/vh_security.py.

@@ -10,11 +10,13 @@
 
 #include "vh/bus/bus.h"
 #include "vh/bus/config.h"
+#include "vh/bus/event_ring.h"
 #include "vh/bus/health.h"
 #include "vh/bus/rate_loop.h"
 #include "vh/bus/service.h"
 #include "vh/bus/validate.h"
 #include "vh/idl/vh.h"
+#include "vh/testing/alloc_counter.h"
 
 namespace vh::bus {
 namespace {
@@ -138,6 +140,111 @@ TEST(RateLoop, KeepsTheAbsolutePeriodAndCountsOverruns) {
   // for each missed one (a burst).
   EXPECT_GT(loop.period_start_ns(), called_ns);
   EXPECT_EQ(loop.iterations(), 21u);
+  // The long iteration is in the loop's event record, timed when the work ended (at the
+  // WaitNext call, which came after called_ns and before the boundary it slept to).
+  std::uint64_t cursor = 0, long_events = 0;
+  Event last{};
+  EXPECT_EQ(loop.events().Drain(&cursor, [&](const Event& e) {
+    if (e.kind == kLoopLongIteration) {
+      ++long_events;
+      last = e;
+    }
+  }), 0u);
+  EXPECT_EQ(long_events, loop.long_iterations_counter()->load());
+  EXPECT_GE(last.value, 11000u);
+  EXPECT_GE(last.t_ns, called_ns);
+  EXPECT_LT(last.t_ns, loop.period_start_ns());
+  EXPECT_EQ(cursor, loop.events().pushed());
+}
+
+TEST(RateLoop, WaitNextAllocatesNothingEvenWhenItRecordsEvents) {
+  ResetStopFlag();
+  RateLoop loop({.rate_hz = 2000.0});
+  ASSERT_TRUE(loop.WaitNext());
+  std::uint64_t allocations = 0;
+  for (int i = 0; i < 50; ++i) {
+    if (i % 10 == 0) std::this_thread::sleep_for(2ms);  // a long iteration: an event pushed
+    vh::testing::AllocationScope scope;
+    ASSERT_TRUE(loop.WaitNext());
+    allocations += scope.Count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GE(loop.events().pushed(), 5u);
+}
+
+TEST(LoopEventLog, PrintsEveryEventOfTheLoopFromItsOwnThread) {
+  ResetStopFlag();
+  RateLoop loop({.rate_hz = 1000.0});
+  LoopEventLog log(loop, "helpers_test");
+  ASSERT_TRUE(loop.WaitNext());
+  for (int i = 0; i < 3; ++i) {
+    std::this_thread::sleep_for(2ms);  // a long iteration each
+    ASSERT_TRUE(loop.WaitNext());
+  }
+  ASSERT_GE(loop.events().pushed(), 3u);
+  // Its thread drains every 100 ms: within a second it has printed them all, lost none.
+  for (int i = 0; i < 100 && log.printed() < loop.events().pushed(); ++i) std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(log.printed(), loop.events().pushed());
+  EXPECT_EQ(log.lost(), 0u);
+}
+
+TEST(EventRing, DrainsInOrderFromTheConsumersCursor) {
+  EventRing<8> ring;
+  for (int i = 0; i < 5; ++i) ring.Push(1 + i % 2, 1000 * i, 10 * i);
+  std::uint64_t cursor = 0;
+  std::vector<Event> got;
+  EXPECT_EQ(ring.Drain(&cursor, [&](const Event& e) { got.push_back(e); }), 0u);
+  ASSERT_EQ(got.size(), 5u);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(got[i].seq, std::uint64_t(i));
+    EXPECT_EQ(got[i].kind, std::uint32_t(1 + i % 2));
+    EXPECT_EQ(got[i].t_ns, 1000 * i);
+    EXPECT_EQ(got[i].value, std::uint64_t(10 * i));
+  }
+  // Nothing new: nothing drained; two more: only those.
+  got.clear();
+  EXPECT_EQ(ring.Drain(&cursor, [&](const Event& e) { got.push_back(e); }), 0u);
+  EXPECT_TRUE(got.empty());
+  ring.Push(3, 7, 8);
+  ring.Push(3, 9, 10);
+  EXPECT_EQ(ring.Drain(&cursor, [&](const Event& e) { got.push_back(e); }), 0u);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].t_ns, 7);
+  EXPECT_EQ(got[1].value, 10u);
+  EXPECT_EQ(cursor, 7u);
+}
+
+TEST(EventRing, CountsWhatTheProducerOverwroteBeforeTheDrain) {
+  EventRing<8> ring;
+  for (int i = 0; i < 21; ++i) ring.Push(1, i, std::uint64_t(i));
+  std::uint64_t cursor = 0;
+  std::vector<std::int64_t> t;
+  // 21 pushed into 8 slots: the oldest 13 are gone, the newest 8 come out in order.
+  EXPECT_EQ(ring.Drain(&cursor, [&](const Event& e) { t.push_back(e.t_ns); }), 13u);
+  EXPECT_EQ(t, (std::vector<std::int64_t>{13, 14, 15, 16, 17, 18, 19, 20}));
+}
+
+TEST(EventRing, AConcurrentDrainNeverSeesATornOrReorderedEvent) {
+  // The producer writes value = 3 * t_ns; the consumer checks each event it is handed.
+  EventRing<16> ring;
+  constexpr int kEvents = 200000;
+  std::atomic<bool> done{false};
+  std::thread producer([&] {
+    for (int i = 0; i < kEvents; ++i) ring.Push(1, i, 3 * std::uint64_t(i));
+    done = true;
+  });
+  std::uint64_t cursor = 0, seen = 0, lost = 0, bad = 0;
+  std::int64_t prev = -1;
+  auto check = [&](const Event& e) {
+    if (e.value != 3 * std::uint64_t(e.t_ns) || e.t_ns <= prev || e.seq != std::uint64_t(e.t_ns)) ++bad;
+    prev = e.t_ns;
+    ++seen;
+  };
+  while (!done) lost += ring.Drain(&cursor, check);
+  producer.join();
+  lost += ring.Drain(&cursor, check);
+  EXPECT_EQ(bad, 0u);
+  EXPECT_EQ(seen + lost, std::uint64_t(kEvents));
 }
 
 TEST(RateLoop, StopsOnSigterm) {

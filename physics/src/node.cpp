@@ -361,6 +361,9 @@ int PhysicsNode::Run() {
                     .priority = bus::kLoopThreadPriority});
     if (config_.rt_scheduling && !loop.realtime_active())
       spdlog::warn("physics: realtime scheduling not active: {}", loop.realtime_error());
+    // The loop's late wake-ups and long iterations with their times, in the log (the soak
+    // times them against its machine-stall probe).
+    bus::LoopEventLog loop_events(loop, "physics");
     PublishState();
     while (loop.WaitNext() && (max == 0 || world_->state().step < max)) {
       if (StepRealtime(bus::MonotonicNs()) == NodeStatus::kDiverged) {

@@ -3,6 +3,10 @@
 find_package(CLI11 REQUIRED CONFIG)
 add_executable(vh-fault-watch watch.cpp)
 target_link_libraries(vh-fault-watch PRIVATE vh::bus spdlog::spdlog CLI11::CLI11)
+# The machine-stall probe of the soak run (an idle 1 kHz thread per CPU, steal time).
+find_package(nlohmann_json REQUIRED)
+add_executable(vh-machine-probe machine_probe.cpp)
+target_link_libraries(vh-machine-probe PRIVATE vh::bus CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 find_program(VH_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 

@@ -10,6 +10,9 @@
 #include <atomic>
 #include <cstdint>
 #include <string>
+#include <thread>
+
+#include "vh/bus/event_ring.h"
 
 namespace vh::bus {
 
@@ -44,6 +47,13 @@ struct RateLoopOptions {
   int priority = 80;        ///< SCHED_FIFO priority 1..99 when realtime
 };
 
+/// What RateLoop::events() records: a wake-up later than a quarter period (t_ns: the wake
+/// time, value: how late [us]) and an iteration longer than half a period (t_ns: when its
+/// work ended, at the next WaitNext; value: its length [us], so it began value us before).
+enum LoopEventKind : std::uint32_t { kLoopLateWake = 1, kLoopLongIteration = 2 };
+/// The newest 2048 of them (about 2 s of a 1 kHz loop late every period, both kinds).
+using LoopEvents = EventRing<2048>;
+
 class RateLoop {
  public:
   /// Throws std::invalid_argument for a rate outside (0, 100000] or priority outside 1..99.
@@ -71,6 +81,10 @@ class RateLoop {
   const std::atomic<std::uint64_t>* work_max_us_counter() const noexcept { return &work_max_us_; }
   const std::atomic<std::uint64_t>* late_wakes_counter() const noexcept { return &late_wakes_; }
   const std::atomic<std::uint64_t>* wake_late_max_us_counter() const noexcept { return &wake_late_max_us_; }
+  /// Every late wake-up and long iteration counted above, timestamped, for a low-priority
+  /// thread to drain (EventRing: one consumer) and time against other events (the soak's
+  /// machine-stall probe). The loop pushes; nothing else.
+  const LoopEvents& events() const noexcept { return events_; }
   /// Start of the current period, CLOCK_MONOTONIC [ns].
   std::int64_t period_start_ns() const noexcept { return next_ns_ - period_ns_; }
   std::int64_t period_ns() const noexcept { return period_ns_; }
@@ -87,6 +101,34 @@ class RateLoop {
   std::atomic<std::uint64_t> long_iterations_{0}, work_max_us_{0}, late_wakes_{0}, wake_late_max_us_{0};
   bool realtime_active_ = false;
   std::string realtime_error_;
+  LoopEvents events_;
+};
+
+/// Prints a RateLoop's events() from a thread of its own (SCHED_OTHER, whatever the
+/// creating thread runs at), every 100 ms, one line per drain that found something:
+///   "<name>: loop_events late@T:US long@T:US ..."  (T: CLOCK_MONOTONIC [s], US: [us])
+///   "<name>: loop_events_lost N"                  (the ring lapped the printer)
+/// The soak run parses these lines to time the loop's late wake-ups against the machine
+/// probe (tests/faults/README.md). Setup: construct after the loop, which must outlive it;
+/// the destructor drains once more and joins. Not RT: it allocates and logs (spdlog).
+class LoopEventLog {
+ public:
+  LoopEventLog(const RateLoop& loop, std::string name);
+  ~LoopEventLog();
+  LoopEventLog(const LoopEventLog&) = delete;
+  LoopEventLog& operator=(const LoopEventLog&) = delete;
+  /// Events printed and lost so far (the printer thread's; for tests).
+  std::uint64_t printed() const noexcept { return printed_.load(std::memory_order_relaxed); }
+  std::uint64_t lost() const noexcept { return lost_.load(std::memory_order_relaxed); }
+
+ private:
+  void Drain();
+  const RateLoop& loop_;
+  std::string name_;
+  std::uint64_t cursor_ = 0;
+  std::atomic<std::uint64_t> printed_{0}, lost_{0};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 /// CLOCK_MONOTONIC now [ns].
