@@ -9,6 +9,9 @@ add_executable(vh-machine-probe machine_probe.cpp)
 target_link_libraries(vh-machine-probe PRIVATE vh::bus CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 find_program(VH_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+# The soak's stall correlation (stalls.py) against hand-computed cases.
+add_test(NAME soak_stalls_unit COMMAND ${VH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/stalls_test.py)
+set_tests_properties(soak_stalls_unit PROPERTIES TIMEOUT 30 LABELS "faults;soak")
 
 # The haptics bridge under faults (haptics_faults.py): inside the vcan harness (user-mode
 # Linux), its peer killed and frozen, the bridge itself killed and restarted; asserted on

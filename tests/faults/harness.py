@@ -6,6 +6,7 @@ vh-fault-watch observer whose lines it parses in a thread. Faults are plain sign
 the services' own PIDs (SIGKILL, SIGSTOP/SIGCONT); a killed service is started again
 with the same command line.
 """
+import json
 import os
 import re
 import shutil
@@ -27,6 +28,10 @@ class Skip(Exception):
     pass
 
 
+# The physics health counters kept in Watch.physics_series.
+SERIES_COUNTERS = ("steps", "command.deadline_missed", "loop.late_wakes", "loop.long_iterations")
+
+
 class Watch:
     """The observer's lines, parsed: ticks, safe-hold events and health samples."""
 
@@ -39,6 +44,9 @@ class Watch:
         self.safe_off = []   # (t, step)
         self.health = {}     # service -> (t, state, {counter: value})
         self.health_log = []  # (t, service, {counter: value}), every health line
+        # (t, {counter: value}) of every physics health line, never trimmed: the soak times
+        # the command deadline misses against the machine probe with it
+        self.physics_series = []
         self.lines = []
         self.thread = threading.Thread(target=self._read, daemon=True)
         self.thread.start()
@@ -66,6 +74,9 @@ class Watch:
                         counters = dict(kv.split("=", 1) for kv in f[4:] if "=" in kv)
                         self.health[f[2]] = (float(f[1]), f[3], {k: int(v) for k, v in counters.items()})
                         self.health_log.append((float(f[1]), f[2], self.health[f[2]][2]))
+                        if f[2] == "physics":
+                            c = self.health[f[2]][2]
+                            self.physics_series.append((float(f[1]), {k: c[k] for k in SERIES_COUNTERS if k in c}))
                         if len(self.health_log) > 4000:
                             del self.health_log[:2000]
                 except (ValueError, IndexError):
@@ -293,7 +304,7 @@ class System:
         self.procs[name] = subprocess.Popen(self.host_of(name) + self.cmds[name], stdout=log, stderr=subprocess.STDOUT, env=self.env,
                                             cwd=self.root)
 
-    def start_all(self, watch_seconds, latency_skip_s=0.0):
+    def start_all(self, watch_seconds, latency_skip_s=0.0, health_every_s=None):
         if self.ns and self.discovery_cmd:
             self.discovery = subprocess.Popen(self.discovery_cmd, stdout=subprocess.DEVNULL,
                                               stderr=subprocess.DEVNULL, start_new_session=True)
@@ -301,7 +312,8 @@ class System:
             if self.discovery.poll() is not None:
                 raise Failure("fastdds discovery did not start")
         self.watch = Watch(self.host_of("watch") + [os.path.join(self.bin, "vh-fault-watch"), "--seconds",
-                                                    str(watch_seconds), "--latency-skip", str(latency_skip_s)],
+                                                    str(watch_seconds), "--latency-skip", str(latency_skip_s)]
+                           + (["--health-every", str(health_every_s)] if health_every_s is not None else []),
                            self.env)
         for n in self.services:
             self.start(n)
@@ -405,3 +417,62 @@ class System:
         self.remove_hosts()
         shutil.rmtree(self.tmp, ignore_errors=True)
 
+
+
+class MachineProbe:
+    """vh-machine-probe beside the services (tests/faults/README.md, "Soak"): its 1 Hz
+    cumulative lines, parsed in a thread, and its JSON once it has stopped. t_launch and
+    t_exit are this process's CLOCK_MONOTONIC around its life, an independent measure of
+    its duration."""
+
+    def __init__(self, bindir, out_dir, seconds, realtime, priority=None):
+        self.json_path = os.path.join(out_dir, "machine_probe.json")
+        cmd = [os.path.join(bindir, "vh-machine-probe"), "--seconds", str(seconds), "--json", self.json_path]
+        if realtime:
+            cmd.append("--realtime")
+        if priority is not None:
+            cmd += ["--priority", str(priority)]
+        self.cmd = cmd
+        self.lock = threading.Lock()
+        self.samples = []  # (t, {field: value}), cumulative
+        self.lines = []
+        self.t_launch = time.monotonic()
+        self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.t_exit = None
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            f = line.split()
+            with self.lock:
+                self.lines.append(line.rstrip("\n"))
+                del self.lines[:-20]
+                if f and f[0] == "probe":
+                    try:
+                        self.samples.append((float(f[1]), {f[i]: int(f[i + 1]) for i in range(2, len(f) - 1, 2)}))
+                    except (ValueError, IndexError):
+                        pass
+
+    def last(self):
+        with self.lock:
+            return dict(self.samples[-1][1]) if self.samples else {}
+
+    def alive(self):
+        return self.p.poll() is None
+
+    def stop(self):
+        """SIGINT, wait for its JSON; returns it (None when the probe failed)."""
+        self.t_stop = time.monotonic()
+        interrupt(self.p, grace_s=10.0)
+        self.t_exit = time.monotonic()
+        self.thread.join(timeout=5)
+        try:
+            with open(self.json_path) as f:
+                return json.load(f)
+        except (OSError, ValueError):
+            return None
+
+    def tail(self):
+        with self.lock:
+            return "\n  ".join(self.lines[-5:])

@@ -22,7 +22,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from harness import Failure, System  # noqa: E402
+from harness import Failure, MachineProbe, System  # noqa: E402
+import stalls  # noqa: E402
 
 
 # The health counters the timeline follows, per service (deltas per interval).
@@ -33,13 +34,18 @@ TIMELINE_COUNTERS = {
 }
 
 
-def sample_point(s, el):
+# The machine probe's cumulative counts the timeline follows (deltas per interval).
+PROBE_COUNTERS = ("late_500us", "late_1ms", "steal_ticks", "run_delay_us", "nivcsw")
+
+
+def sample_point(s, el, probe):
     """What the timeline compares between two samples: the watcher's counts, the newest
-    health counters and each process's CPU time per thread name."""
+    health counters, the machine probe's counts and each process's CPU time per thread name."""
     last = s.watch.last()
     return {
         "t": el, "mono": time.monotonic(), "states": last.get("states", 0), "commands": last.get("commands", 0),
         "health": {n: dict(s.watch.health.get(n, (0, "", {}))[2]) for n in TIMELINE_COUNTERS},
+        "probe": probe.last(),
         "cpu": {n: s.thread_cpu_s(n) for n in s.SERVICES + ("watch",)},
     }
 
@@ -47,11 +53,14 @@ def sample_point(s, el):
 def interval(a, b):
     """One timeline row: rates, counter deltas and the busiest threads over [a, b]."""
     dt = max(b["mono"] - a["mono"], 1e-3)
-    row = {"t_s": round(b["t"], 1), "states_per_s": round((b["states"] - a["states"]) / dt, 1),
+    row = {"t_s": round(b["t"], 1), "t_mono_s": round(b["mono"], 3),
+           "states_per_s": round((b["states"] - a["states"]) / dt, 1),
            "commands_per_s": round((b["commands"] - a["commands"]) / dt, 1)}
     for svc, names in TIMELINE_COUNTERS.items():
         for k in names:
             row[f"{svc}.{k}"] = b["health"][svc].get(k, 0) - a["health"][svc].get(k, 0)
+    for k in PROBE_COUNTERS:
+        row[f"probe.{k}"] = b["probe"].get(k, 0) - a["probe"].get(k, 0)
     busy = {}
     for proc, threads in b["cpu"].items():
         before = a["cpu"].get(proc, {})
@@ -71,7 +80,107 @@ def format_interval(row, rss_kb):
             f"  stale {row['controller.stale_states']}  skipped {row['controller.states_skipped']}"
             f"  overruns {row['physics.overruns']} (long {row['physics.loop.long_iterations']}, late wakes "
             f"{row['physics.loop.late_wakes']})  RSS MB " + " ".join(f"{n}={v / 1024:.1f}" for n, v in rss_kb.items())
+            + f"\n           probe: late >= 0.5 ms {row['probe.late_500us']}, >= 1 ms {row['probe.late_1ms']}, steal "
+            f"{row['probe.steal_ticks'] * 1000 // STEAL_HZ} ms, run-queue delay {row['probe.run_delay_us']} us, "
+            f"involuntary switches {row['probe.nivcsw']}"
             + f"\n           cpu: {cpu}")
+
+
+STEAL_HZ = os.sysconf("SC_CLK_TCK")  # /proc/stat's unit (USER_HZ)
+
+
+def machine_stalls(res, a, probe, pr, physics_log, physics_series, t0):
+    """Adds "machine_probe" and "stall_correlation" to res (and the probe's per-interval
+    maximum to the timeline rows); returns the probe's consistency checks."""
+    if pr is None:
+        res["machine_probe"] = None
+        return [("machine probe: wrote its results", False)]
+    cpus = [t["cpu"] for t in pr["threads"]]
+    st = pr["stalls"]
+    any_cpu = stalls.stall_intervals(st, a.stall_us)
+    every_cpu = stalls.every_cpu_intervals(st, a.stall_us, cpus) if pr["pinned"] else any_cpu
+    threads = pr["threads"]
+    res["machine_probe"] = {
+        "seconds": pr["seconds"], "period_us": pr["period_us"], "threads": threads, "pinned": pr["pinned"],
+        "realtime_requested": pr["realtime_requested"], "priority": pr["priority"],
+        "periods": pr["periods"], "wakes": pr["wakes"], "late_at_least_us": pr["late_at_least_us"],
+        "max_late_us": pr["max_late_us"], "steal_ms": pr["steal"]["ms"],
+        "nivcsw": sum(t["nivcsw"] for t in threads), "run_delay_us": sum(t["run_delay_us"] for t in threads),
+        "stall_time_ms": round(sum(l for _, l, _ in st) / 1e3, 3),
+        "stalls_every_cpu": len(every_cpu),
+        "stalls_every_cpu_max_ms": round(max([b - a_ for a_, b in every_cpu] or [0.0]) * 1e3, 3),
+        "histogram": pr["histogram"], "stalls_recorded": len(st), "stalls": st[:10000],
+    }
+    for row in res["timeline"]:
+        t1 = row["t_mono_s"]
+        row["probe.max_late_us"] = round(max([l for t, l, _ in st if t1 - a.sample_s < t <= t1] or [0.0]), 1)
+    t1 = pr["t_end_s"]
+    loop, lost = stalls.parse_loop_events(physics_log)
+    misses = stalls.health_buckets(physics_series, "command.deadline_missed")
+    w = a.stall_window_ms * 1e-3
+    corr = {"window_ms": a.stall_window_ms, "stall_min_us": a.stall_us, "t_from_s": round(t0, 3),
+            "t_to_s": round(t1, 3), "loop_events_lost": lost}
+    for name, ev in (("physics_late_wakes", [(x, y, 1) for x, y in loop["late"]]),
+                     ("physics_long_iterations", [(x, y, 1) for x, y in loop["long"]]),
+                     ("command_deadline_misses", misses)):
+        corr[name] = {"any_cpu": stalls.correlate(ev, any_cpu, w, t0, t1),
+                      "every_cpu": stalls.correlate(ev, every_cpu, w, t0, t1)}
+    res["stall_correlation"] = corr
+
+    # Consistency: against this process's own clock, and between the probe's counters.
+    exp = pr["seconds"] * 1e6 / pr["period_us"]
+    late_hist = pr["late_at_least_us"]
+    lw = res["physics_loop"]["late_wakes"]
+    logged = sum(1 for x, y in loop["late"])
+    return [
+        ("machine probe: one thread per CPU, each ran", len(threads) >= 1 and all(t["wakes"] > 0 for t in threads)),
+        ("machine probe: ran from its start to the soak's end (this clock)",
+         probe.t_launch <= pr["t_start_s"] <= probe.t_launch + 5.0
+         and probe.t_stop - 1.0 <= pr["t_end_s"] <= probe.t_exit),
+        ("machine probe: periods of each thread = its duration / period within 2 %",
+         all(abs(t["periods"] - exp) <= 0.02 * exp for t in threads)),
+        ("machine probe: 0 <= late >= 1 ms <= late >= 0.5 ms <= wake-ups <= periods",
+         all(0 <= t["late_1ms"] <= t["late_500us"] <= t["wakes"] <= t["periods"] for t in threads)),
+        ("machine probe: its histogram agrees with its counters and its recorded stalls",
+         late_hist["500"] == sum(t["late_500us"] for t in threads)
+         and late_hist["1000"] == sum(t["late_1ms"] for t in threads)
+         and (pr["record_us"] != 500 or len(st) + pr["stalls_dropped"] == late_hist["500"])
+         and (pr["max_late_us"] >= 500) == (late_hist["500"] > 0)),
+        ("physics: every late wake-up its health counted is in its log (with its time)", logged + lost >= lw),
+    ]
+
+
+def print_machine_stalls(res):
+    mp, corr = res["machine_probe"], res.get("stall_correlation")
+    if not mp:
+        print("machine probe: no results")
+        return
+    th = mp["threads"]
+    sched = f"SCHED_FIFO {mp['priority']}" if any(t["realtime_active"] for t in th) else "SCHED_OTHER"
+    where = f"pinned to CPUs {', '.join(str(t['cpu']) for t in th)}" if mp["pinned"] else "unpinned"
+    late = mp["late_at_least_us"]
+    steal = ", ".join(f"{k} {v:.0f}" for k, v in mp["steal_ms"].items())
+    print(f"machine probe: {len(th)} idle {mp['period_us']} us threads ({where}, {sched}), {mp['seconds']:.1f} s, "
+          f"{mp['periods']} periods, {mp['wakes']} wake-ups: late >= 0.5 ms {late['500']}, >= 1 ms {late['1000']}, "
+          f">= 5 ms {late['5000']}, >= 20 ms {late['20000']}, latest {mp['max_late_us'] / 1e3:.2f} ms; stalled on "
+          f"every CPU at once {mp['stalls_every_cpu']} times (longest {mp['stalls_every_cpu_max_ms']:.2f} ms); "
+          f"steal [ms] {steal}; the probe threads' involuntary switches {mp['nivcsw']}, run-queue delay "
+          f"{mp['run_delay_us'] / 1e3:.1f} ms against {mp['stall_time_ms']:.1f} ms late in their wake-ups >= "
+          f"{res['stall_correlation']['stall_min_us'] / 1e3:g} ms (the rest: outside the guest's scheduler)")
+    print(f"during a machine stall (a probe wake-up >= {corr['stall_min_us'] / 1e3:g} ms late on any CPU, within "
+          f"+-{corr['window_ms']:g} ms, after the warm-up) or with the machine quiet; what chance alone would put "
+          f"during one (the share of the time the stalls cover); on every CPU at once:")
+    for name, label in (("physics_late_wakes", "physics late wake-ups"),
+                        ("physics_long_iterations", "physics long iterations"),
+                        ("command_deadline_misses", "command deadline misses (100 ms health intervals)")):
+        c = corr[name]
+        print(f"  {label}: {c['any_cpu']['n']}: {c['any_cpu']['during_stall']} during a stall, "
+              f"{c['any_cpu']['quiet']} quiet (chance {c['any_cpu']['expected_during_stall_by_chance']:g}, "
+              f"{100 * c['any_cpu']['stall_time_share']:.2f} %); every CPU {c['every_cpu']['during_stall']} "
+              f"(chance {c['every_cpu']['expected_during_stall_by_chance']:g}, "
+              f"{100 * c['every_cpu']['stall_time_share']:.2f} %)")
+    if corr["loop_events_lost"]:
+        print(f"  ({corr['loop_events_lost']} physics loop events lost by its log: not timed)")
 
 
 def main():
@@ -92,6 +201,12 @@ def main():
                     help="exit 1 when memory grows > 1 MB, an LCP fails or health is lost")
     ap.add_argument("--check-deadlines", action="store_true",
                     help="also exit 1 when deadline misses exceed 0.01 %% of steps (a quiet machine only)")
+    ap.add_argument("--stall-us", type=float, default=500.0,
+                    help="a machine stall: a probe wake-up at least this late [us] (default 500)")
+    ap.add_argument("--stall-window-ms", type=float, default=5.0,
+                    help="an event coincides with a stall within this much either side [ms] (default 5)")
+    ap.add_argument("--probe-priority", type=int, default=None,
+                    help="the probe's SCHED_FIFO priority with --realtime (default: the physics loop's, 80)")
     a = ap.parse_args()
     if a.minutes <= 0 or a.minutes > 24 * 60:
         print("soak: --minutes must be in (0, 1440]", file=sys.stderr)
@@ -103,20 +218,25 @@ def main():
     rss = {n: [] for n in s.SERVICES}
     timeline = []
     rc = 0
+    probe = None
     try:
-        s.start_all(watch_seconds=total_s + a.warmup_s + 120, latency_skip_s=a.warmup_s)
+        # every health sample (10 Hz): the deadline misses per 100 ms, for the probe
+        s.start_all(watch_seconds=total_s + a.warmup_s + 120, latency_skip_s=a.warmup_s, health_every_s=0.05)
+        probe = MachineProbe(a.bin, s.tmp, total_s + a.warmup_s + 60, a.realtime, a.probe_priority)
         t_start = time.monotonic()
         next_sample = t_start
         prev = None
         while time.monotonic() - t_start < a.warmup_s + total_s:
             s.check_alive()
+            if not probe.alive():
+                raise Failure(f"the machine probe exited ({probe.p.returncode}): {probe.tail()}")
             now = time.monotonic()
             if now >= next_sample:
                 next_sample += a.sample_s
                 el = now - t_start
                 for n in s.SERVICES:
                     rss[n].append((el, s.rss_kb(n)))
-                cur = sample_point(s, el)
+                cur = sample_point(s, el, probe)
                 if prev is not None:
                     row = interval(prev, cur)
                     timeline.append(row)
@@ -125,10 +245,15 @@ def main():
             time.sleep(0.5)
         health = dict(s.watch.health)
         last_tick = s.watch.last()
+        probe_res = probe.stop()
         s.stop()
+        with open(os.path.join(s.log_dir, "physics.log"), errors="replace") as f:
+            physics_log = f.readlines()
     except Failure as e:
         print(f"\nsoak: FAILED: {e}")
         try:
+            if probe:
+                probe.stop()
             s.stop()
         except Failure:
             pass
@@ -157,6 +282,8 @@ def main():
                                                                "wake_late_max_us")},
         "timeline": timeline,
     }
+    probe_checks = machine_stalls(res, a, probe, probe_res, physics_log, s.watch.physics_series,
+                                  t_start + a.warmup_s)
     print(f"\n| service | RSS start [MB] | RSS end [MB] | growth [kB] |\n|---|---|---|---|")
     for n, r in rows.items():
         print(f"| {n} | {r['rss_start_kb'] / 1024:.1f} | {r['rss_end_kb'] / 1024:.1f} | {r['growth_kb']} |")
@@ -168,6 +295,7 @@ def main():
     pl = res["physics_loop"]
     print(f"physics loop: {pl['long_iterations']} iterations of more than half a period (longest "
           f"{pl['work_max_us']} us), {pl['late_wakes']} wake-ups a quarter period late (latest {pl['wake_late_max_us']} us)")
+    print_machine_stalls(res)
     lat = res["mocap_to_torque_latency_us"]
     print(f"mocap-sample-to-torque latency over {lat['n']:.0f} commands: p50 {lat['p50'] / 1e3:.2f} ms, "
           f"p99 {lat['p99'] / 1e3:.2f} ms, max {lat['max'] / 1e3:.2f} ms; controller compute (state to command) "
@@ -179,7 +307,7 @@ def main():
         ("deadline: mocap-sample-to-torque latency p99 <= 10 ms", lat["n"] > 0 and lat["p99"] <= 10e3),
         ("no LCP failure", res["lcp_failures"] == 0),
         ("health of physics and controller to the end", "physics" in health and "controller" in health),
-    ]
+    ] + probe_checks
     for label, ok in checks:
         print(f"  {'ok  ' if ok else 'FAIL'} {label.replace('deadline: ', '')}")
     res["checks"] = {label.replace("deadline: ", ""): ok for label, ok in checks}
