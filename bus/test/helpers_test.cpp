@@ -144,12 +144,13 @@ TEST(RateLoop, KeepsTheAbsolutePeriodAndCountsOverruns) {
   // WaitNext call, which came after called_ns and before the boundary it slept to).
   std::uint64_t cursor = 0, long_events = 0;
   Event last{};
-  EXPECT_EQ(loop.events().Drain(&cursor, [&](const Event& e) {
+  auto take = [&](const Event& e) {
     if (e.kind == kLoopLongIteration) {
       ++long_events;
       last = e;
     }
-  }), 0u);
+  };
+  EXPECT_EQ(loop.events().Drain(&cursor, take), 0u);
   EXPECT_EQ(long_events, loop.long_iterations_counter()->load());
   EXPECT_GE(last.value, 11000u);
   EXPECT_GE(last.t_ns, called_ns);
@@ -183,7 +184,8 @@ TEST(LoopEventLog, PrintsEveryEventOfTheLoopFromItsOwnThread) {
   }
   ASSERT_GE(loop.events().pushed(), 3u);
   // Its thread drains every 100 ms: within a second it has printed them all, lost none.
-  for (int i = 0; i < 100 && log.printed() < loop.events().pushed(); ++i) std::this_thread::sleep_for(10ms);
+  for (int i = 0; i < 100 && log.printed() < loop.events().pushed(); ++i)
+    std::this_thread::sleep_for(10ms);
   EXPECT_EQ(log.printed(), loop.events().pushed());
   EXPECT_EQ(log.lost(), 0u);
 }
@@ -236,7 +238,8 @@ TEST(EventRing, AConcurrentDrainNeverSeesATornOrReorderedEvent) {
   std::uint64_t cursor = 0, seen = 0, lost = 0, bad = 0;
   std::int64_t prev = -1;
   auto check = [&](const Event& e) {
-    if (e.value != 3 * std::uint64_t(e.t_ns) || e.t_ns <= prev || e.seq != std::uint64_t(e.t_ns)) ++bad;
+    if (e.value != 3 * std::uint64_t(e.t_ns) || e.t_ns <= prev || e.seq != std::uint64_t(e.t_ns))
+      ++bad;
     prev = e.t_ns;
     ++seen;
   };

@@ -171,8 +171,9 @@ bool ReadTask(long tid, TaskStat* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"vh-machine-probe: how late this machine wakes an idle 1 kHz thread "
-               "(tests/faults/README.md, Soak)"};
+  CLI::App app{
+      "vh-machine-probe: how late this machine wakes an idle 1 kHz thread "
+      "(tests/faults/README.md, Soak)"};
   Options o;
   std::string json_path;
   app.add_option("--seconds", o.seconds, "how long to probe [s]")->check(CLI::Range(0.1, 86400.0));
@@ -184,7 +185,8 @@ int main(int argc, char** argv) {
   app.add_option("--priority", o.priority, "SCHED_FIFO priority with --realtime")
       ->check(CLI::Range(1, 99));
   app.add_flag("--unpinned", o.unpinned, "one probe thread, not pinned (default: one per CPU)");
-  app.add_option("--max-stalls", o.max_stalls, "recorded wake-ups kept per thread (the rest counted)")
+  app.add_option("--max-stalls", o.max_stalls,
+                 "recorded wake-ups kept per thread (the rest counted)")
       ->check(CLI::Range(1, 10000000));
   app.add_option("--json", json_path, "write the results here at the end");
   CLI11_PARSE(app, argc, argv);
@@ -215,8 +217,10 @@ int main(int argc, char** argv) {
   const std::int64_t end_ns = start_ns + std::int64_t(o.seconds * 1e9);
   std::atomic<int> ready{0};
   for (auto& p : probes)
-    p->thread = std::thread(RunProbe, std::ref(*p), std::cref(o), start_ns, end_ns, std::ref(ready));
-  while (ready.load() < int(probes.size())) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    p->thread =
+        std::thread(RunProbe, std::ref(*p), std::cref(o), start_ns, end_ns, std::ref(ready));
+  while (ready.load() < int(probes.size()))
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   std::vector<TaskStat> task_start(probes.size()), task_now(probes.size());
   for (std::size_t i = 0; i < probes.size(); ++i) ReadTask(probes[i]->tid.load(), &task_start[i]);
   task_now = task_start;
@@ -239,11 +243,12 @@ int main(int argc, char** argv) {
     }
     const std::uint64_t steal = TotalSteal(ReadSteal()) - TotalSteal(steal_start);
     const double t = double(MonotonicNs()) * 1e-9;
-    std::printf("probe %.3f periods %llu wakes %llu late_500us %llu late_1ms %llu max_late_us %llu "
-                "steal_ticks %llu run_delay_us %llu nivcsw %llu\n",
-                t, (unsigned long long)periods, (unsigned long long)wakes, (unsigned long long)a,
-                (unsigned long long)b, (unsigned long long)mx, (unsigned long long)steal,
-                (unsigned long long)delay, (unsigned long long)nivcsw);
+    std::printf(
+        "probe %.3f periods %llu wakes %llu late_500us %llu late_1ms %llu max_late_us %llu "
+        "steal_ticks %llu run_delay_us %llu nivcsw %llu\n",
+        t, (unsigned long long)periods, (unsigned long long)wakes, (unsigned long long)a,
+        (unsigned long long)b, (unsigned long long)mx, (unsigned long long)steal,
+        (unsigned long long)delay, (unsigned long long)nivcsw);
     std::fflush(stdout);
     timeline.push_back({t, periods, a, b, steal, delay, nivcsw});
   };
@@ -280,23 +285,25 @@ int main(int argc, char** argv) {
     const ProbeThread& p = *probes[i];
     for (int b = 0; b < kBins; ++b) hist[b] += p.histogram[b];
     for (std::uint64_t k = 0; k < p.stalls_n.load(); ++k)
-      stalls.push_back({double(p.stalls[k].t_ns) * 1e-9, double(p.stalls[k].late_ns) * 1e-3, p.cpu});
+      stalls.push_back(
+          {double(p.stalls[k].t_ns) * 1e-9, double(p.stalls[k].late_ns) * 1e-3, p.cpu});
     periods += p.periods.load();
     wakes += p.wakes.load();
     dropped += p.stalls_dropped.load();
-    threads.push_back({{"cpu", p.cpu},
-                       {"realtime_active", p.realtime_active},
-                       {"realtime_error", p.realtime_error},
-                       {"periods", p.periods.load()},
-                       {"wakes", p.wakes.load()},
-                       {"late_500us", p.late_500us.load()},
-                       {"late_1ms", p.late_1ms.load()},
-                       {"max_late_us", p.max_late_us.load()},
-                       {"stalls_recorded", p.stalls_n.load()},
-                       {"stalls_dropped", p.stalls_dropped.load()},
-                       {"nivcsw", task_end[i].nivcsw - task_start[i].nivcsw},
-                       {"nvcsw", task_end[i].nvcsw - task_start[i].nvcsw},
-                       {"run_delay_us", (task_end[i].run_delay_ns - task_start[i].run_delay_ns) / 1000}});
+    threads.push_back(
+        {{"cpu", p.cpu},
+         {"realtime_active", p.realtime_active},
+         {"realtime_error", p.realtime_error},
+         {"periods", p.periods.load()},
+         {"wakes", p.wakes.load()},
+         {"late_500us", p.late_500us.load()},
+         {"late_1ms", p.late_1ms.load()},
+         {"max_late_us", p.max_late_us.load()},
+         {"stalls_recorded", p.stalls_n.load()},
+         {"stalls_dropped", p.stalls_dropped.load()},
+         {"nivcsw", task_end[i].nivcsw - task_start[i].nivcsw},
+         {"nvcsw", task_end[i].nvcsw - task_start[i].nvcsw},
+         {"run_delay_us", (task_end[i].run_delay_ns - task_start[i].run_delay_ns) / 1000}});
   }
   std::sort(stalls.begin(), stalls.end(),
             [](const nlohmann::json& a, const nlohmann::json& b) { return a[0] < b[0]; });
@@ -327,8 +334,8 @@ int main(int argc, char** argv) {
         1000.0 * double(steal_end[i].second - steal_start[i].second) / double(hz);
   res["steal"] = steal;
   res["stalls"] = stalls;
-  res["timeline_columns"] = {"t_s", "periods", "late_500us", "late_1ms", "steal_ticks",
-                             "run_delay_us", "nivcsw"};
+  res["timeline_columns"] = {"t_s",         "periods",      "late_500us", "late_1ms",
+                             "steal_ticks", "run_delay_us", "nivcsw"};
   res["timeline"] = timeline;
   if (!json_path.empty()) {
     std::ofstream f(json_path);

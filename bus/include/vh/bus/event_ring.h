@@ -17,10 +17,10 @@
 namespace vh::bus {
 
 struct Event {
-  std::uint32_t kind = 0;  ///< the producer's code (RateLoop: LoopEventKind)
-  std::int64_t t_ns = 0;   ///< CLOCK_MONOTONIC [ns]
-  std::uint64_t value = 0; ///< the producer's number (RateLoop: microseconds)
-  std::uint64_t seq = 0;   ///< 0, 1, 2, ... in push order
+  std::uint32_t kind = 0;   ///< the producer's code (RateLoop: LoopEventKind)
+  std::int64_t t_ns = 0;    ///< CLOCK_MONOTONIC [ns]
+  std::uint64_t value = 0;  ///< the producer's number (RateLoop: microseconds)
+  std::uint64_t seq = 0;    ///< 0, 1, 2, ... in push order
 };
 
 template <std::size_t N>
