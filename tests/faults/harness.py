@@ -425,9 +425,10 @@ class MachineProbe:
     t_exit are this process's CLOCK_MONOTONIC around its life, an independent measure of
     its duration."""
 
-    def __init__(self, bindir, out_dir, seconds, realtime, priority=None):
+    def __init__(self, bindir, out_dir, seconds, realtime, priority=None, record_us=500):
         self.json_path = os.path.join(out_dir, "machine_probe.json")
-        cmd = [os.path.join(bindir, "vh-machine-probe"), "--seconds", str(seconds), "--json", self.json_path]
+        cmd = [os.path.join(bindir, "vh-machine-probe"), "--seconds", str(seconds), "--json", self.json_path,
+               "--record-us", str(int(record_us))]
         if realtime:
             cmd.append("--realtime")
         if priority is not None:

@@ -120,7 +120,9 @@ def machine_stalls(res, a, probe, pr, physics_log, physics_series, t0):
     w = a.stall_window_ms * 1e-3
     corr = {"window_ms": a.stall_window_ms, "stall_min_us": a.stall_us, "t_from_s": round(t0, 3),
             "t_to_s": round(t1, 3), "loop_events_lost": lost}
+    big = a.stall_us * 1e-6
     for name, ev in (("physics_late_wakes", [(x, y, 1) for x, y in loop["late"]]),
+                     ("physics_late_wakes_over_stall_min", [(x, y, 1) for x, y in loop["late"] if y - x >= big - 1e-7]),
                      ("physics_long_iterations", [(x, y, 1) for x, y in loop["long"]]),
                      ("command_deadline_misses", misses)):
         corr[name] = {"any_cpu": stalls.correlate(ev, any_cpu, w, t0, t1),
@@ -170,7 +172,9 @@ def print_machine_stalls(res):
     print(f"during a machine stall (a probe wake-up >= {corr['stall_min_us'] / 1e3:g} ms late on any CPU, within "
           f"+-{corr['window_ms']:g} ms, after the warm-up) or with the machine quiet; what chance alone would put "
           f"during one (the share of the time the stalls cover); on every CPU at once:")
-    for name, label in (("physics_late_wakes", "physics late wake-ups"),
+    for name, label in (("physics_late_wakes", "physics late wake-ups (> 0.25 ms)"),
+                        ("physics_late_wakes_over_stall_min",
+                         f"physics late wake-ups >= {corr['stall_min_us'] / 1e3:g} ms"),
                         ("physics_long_iterations", "physics long iterations"),
                         ("command_deadline_misses", "command deadline misses (100 ms health intervals)")):
         c = corr[name]
@@ -222,7 +226,8 @@ def main():
     try:
         # every health sample (10 Hz): the deadline misses per 100 ms, for the probe
         s.start_all(watch_seconds=total_s + a.warmup_s + 120, latency_skip_s=a.warmup_s, health_every_s=0.05)
-        probe = MachineProbe(a.bin, s.tmp, total_s + a.warmup_s + 60, a.realtime, a.probe_priority)
+        probe = MachineProbe(a.bin, s.tmp, total_s + a.warmup_s + 60, a.realtime, a.probe_priority,
+                             record_us=a.stall_us)
         t_start = time.monotonic()
         next_sample = t_start
         prev = None
