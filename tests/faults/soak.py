@@ -127,6 +127,10 @@ def machine_stalls(res, a, probe, pr, physics_log, physics_series, t0):
                      ("command_deadline_misses", misses)):
         corr[name] = {"any_cpu": stalls.correlate(ev, any_cpu, w, t0, t1),
                       "every_cpu": stalls.correlate(ev, every_cpu, w, t0, t1)}
+    # physics' late wake-ups of a stall's size, each with its verdict, for a closer look
+    corr["physics_late_wakes_over_stall_min_list"] = [
+        [round(e, 6), round((e - b) * 1e6), stalls.overlaps(any_cpu, b, e, w), stalls.overlaps(every_cpu, b, e, w)]
+        for b, e in loop["late"] if t0 <= e <= t1 and e - b >= big - 1e-7][:10000]
     res["stall_correlation"] = corr
 
     # Consistency: against this process's own clock, and between the probe's counters.
