@@ -12,7 +12,10 @@ RSS per service at start (after a warm-up of --warmup-s) and at the end and its 
 physics steps, deadline misses of the command stream (DDS events), physics overruns and
 the states the controller skipped, lost samples, LCP failures, safe-hold entries; and the acceptance of issue 16
 (growth <= 1 MB per service, deadline misses <= 0.01 % of steps, no LCP failure, health
-seen to the end). Exit 1 when a service died, or an acceptance check failed (--check: all
+seen to the end). Beside the services runs vh-machine-probe (an idle 1 kHz thread per CPU at the
+physics loop's priority, steal time): its late wake-ups are in the timeline, and physics' late
+wake-ups, long iterations and command deadline misses are timed against its stalls (during
+a stall, quiet, what chance alone gives; stalls.py, README "Soak"). Exit 1 when a service died, or an acceptance check failed (--check: all
 but the deadline bound, which only a quiet machine meets; --check-deadlines: that too). Timings depend on the machine's load: say what else ran beside a number.
 """
 import argparse
@@ -186,7 +189,9 @@ def print_machine_stalls(res):
               f"{c['any_cpu']['quiet']} quiet (chance {c['any_cpu']['expected_during_stall_by_chance']:g}, "
               f"{100 * c['any_cpu']['stall_time_share']:.2f} %); every CPU {c['every_cpu']['during_stall']} "
               f"(chance {c['every_cpu']['expected_during_stall_by_chance']:g}, "
-              f"{100 * c['every_cpu']['stall_time_share']:.2f} %)")
+              f"{100 * c['every_cpu']['stall_time_share']:.2f} %)"
+              + (f"; the quiet ones at most {c['any_cpu']['quiet_longest_ms']:.2f} ms late"
+                 if name.startswith("physics_late") and c['any_cpu']['quiet'] else ""))
     if corr["loop_events_lost"]:
         print(f"  ({corr['loop_events_lost']} physics loop events lost by its log: not timed)")
 

@@ -79,14 +79,16 @@ def coverage(merged, before_s, after_s, t0, t1):
 def correlate(events, merged, window_s, t0, t1):
     """events: [(start, end, count)] inside [t0, t1]. Returns the counts during a stall and
     with the machine quiet, the events (not counts) that chance alone would put during one,
-    and the share of [t0, t1] the widened stalls cover."""
+    the share of [t0, t1] the widened stalls cover, and the longest quiet event [ms]."""
     events = [e for e in events if t0 <= e[1] <= t1]
     n = sum(c for _, _, c in events)
     during = sum(c for a, b, c in events if overlaps(merged, a, b, window_s))
     mean_len = sum(b - a for a, b, _ in events) / len(events) if events else 0.0
     cov = coverage(merged, window_s + mean_len, window_s, t0, t1)
+    quiet_len = [b - a for a, b, _ in events if not overlaps(merged, a, b, window_s)]
     return {"n": n, "during_stall": during, "quiet": n - during,
-            "expected_during_stall_by_chance": round(n * cov, 1), "stall_time_share": round(cov, 5)}
+            "expected_during_stall_by_chance": round(n * cov, 1), "stall_time_share": round(cov, 5),
+            "quiet_longest_ms": round(1e3 * max(quiet_len, default=0.0), 3)}
 
 
 LOOP_EVENT = re.compile(r"(late|long)@([0-9.]+):([0-9]+)")

@@ -53,6 +53,7 @@ class Correlate(unittest.TestCase):
         share = (0.010 + 0.005 + 0.005 + 0.004 / 3) / 10.0
         self.assertAlmostEqual(c["stall_time_share"], round(share, 5))
         self.assertAlmostEqual(c["expected_during_stall_by_chance"], round(6 * share, 1))
+        self.assertAlmostEqual(c["quiet_longest_ms"], 1.0)  # (7.0, 7.001)
 
 
 class Parsing(unittest.TestCase):
