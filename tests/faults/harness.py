@@ -4,7 +4,7 @@ System starts the dwarf_balance scenario's services (physics, controller, mocap 
 with the clip looped) in realtime, each as its own process over real Fast DDS, and one
 vh-fault-watch observer whose lines it parses in a thread. Faults are plain signals to
 the services' own PIDs (SIGKILL, SIGSTOP/SIGCONT); a killed service is started again
-with the same command line.
+with the same command line. MachineProbe runs vh-machine-probe beside them (the soak).
 """
 import json
 import os
