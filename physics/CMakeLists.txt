@@ -16,7 +16,7 @@ if(NOT TARGET vh_bullet_float64)
 endif()
 
 # Core: World, Scene, config, posture hold. Bullet is private (no Bullet in public headers).
-add_library(vh_physics src/world.cpp src/joint_limit.cpp src/scene.cpp src/config.cpp src/posture_hold.cpp)
+add_library(vh_physics src/world.cpp src/joint_limit.cpp src/spherical_chain.cpp src/scene.cpp src/config.cpp src/posture_hold.cpp)
 add_library(vh::physics ALIAS vh_physics)
 target_include_directories(vh_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vh_physics PUBLIC vh::manikin Eigen3::Eigen
@@ -26,6 +26,13 @@ vh_test(vh_physics_scene_test SOURCES test/scene_test.cpp LIBS vh::physics TIMEO
 vh_test(vh_physics_config_test SOURCES test/config_test.cpp LIBS vh::physics TIMEOUT 60)
 vh_test(vh_physics_world_test SOURCES test/world_test.cpp LIBS vh::physics vh::alloc_counter
         TIMEOUT 120)
+# The same accuracy tests with WorldConfig::spherical_joints on.
+vh_test(vh_physics_world_spherical_test SOURCES test/world_test.cpp LIBS vh::physics
+        vh::alloc_counter TIMEOUT 120)
+target_compile_definitions(vh_physics_world_spherical_test PRIVATE VH_SPHERICAL_JOINTS=1)
+# Spherical links: the chain maps, Bullet's conventions, spherical world = revolute world.
+vh_test(vh_physics_spherical_test SOURCES test/spherical_test.cpp LIBS vh::physics TIMEOUT 120)
+target_include_directories(vh_physics_spherical_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
 # Node (DDS edge) and executable: needs the bus.
 if(TARGET vh::bus)
@@ -42,5 +49,6 @@ if(VH_WITH_BENCHMARKS)
   find_package(CLI11 REQUIRED CONFIG)
   add_executable(vh-bench-physics bench/bench_physics.cpp)
   # MuJoCo's CMake config needs libqhull-dev headers (TRAPS): link -lmujoco directly.
-  target_link_libraries(vh-bench-physics PRIVATE vh::physics mujoco nlohmann_json::nlohmann_json CLI11::CLI11)
+  target_link_libraries(vh-bench-physics PRIVATE vh::physics mujoco nlohmann_json::nlohmann_json CLI11::CLI11
+                      spdlog::spdlog)
 endif()

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -39,8 +40,10 @@ Stats Summarise(std::vector<double>& us) {
   return s;
 }
 
-Stats RunOurs(const Model& m, const vh::physics::WorldConfig& cfg, int warmup, int steps) {
+Stats RunOurs(const Model& m, const vh::physics::WorldConfig& cfg, int warmup, int steps,
+              int* spherical_links) {
   auto world = vh::physics::World::Create(m, vh::physics::Scene{}, cfg);
+  *spherical_links = static_cast<int>(world->spherical_links().size());
   vh::physics::PostureHold hold(m, 4.0, 0.15, true, true, cfg.step_s);
   hold.SetReference(m.NeutralConfiguration().tail(m.nj()));
   Eigen::VectorXd tau(m.nj());
@@ -124,6 +127,7 @@ int main(int argc, char** argv) {
   app.add_option("--warmup", warmup, "untimed steps before (feet settle)")->check(CLI::Range(0, 100000));
   app.add_flag("--tuning", tuning, "also time solver/collision variants at ~40 DoF");
   CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);  // World::Create's notes would cut the table
 
   struct Case {
     std::string name;
@@ -135,6 +139,13 @@ int main(int argc, char** argv) {
   cases.push_back({"standing", vh::manikin::Skeleton::kReduced, base});
   cases.push_back({"standing", vh::manikin::Skeleton::kStandard, base});
   cases.push_back({"standing", vh::manikin::Skeleton::kExtended, base});
+  // The 3-revolute chains as spherical links (WorldConfig::spherical_joints; at 20 DoF the
+  // model has no such chain, so the row measures the same world as "standing").
+  auto sph = base;
+  sph.spherical_joints = true;
+  cases.push_back({"standing_spherical", vh::manikin::Skeleton::kReduced, sph});
+  cases.push_back({"standing_spherical", vh::manikin::Skeleton::kStandard, sph});
+  cases.push_back({"standing_spherical", vh::manikin::Skeleton::kExtended, sph});
   if (tuning) {
     auto c = base;
     c.solver.iterations = 5;
@@ -169,7 +180,8 @@ int main(int argc, char** argv) {
     vh::manikin::AnthropometricSpec spec;
     spec.skeleton = c.skeleton;
     const Model m = vh::manikin::GenerateModel(spec);
-    const Stats ours = RunOurs(m, c.cfg, warmup, steps);
+    int spherical_links = 0;
+    const Stats ours = RunOurs(m, c.cfg, warmup, steps, &spherical_links);
     std::string err;
     const Stats mj = RunMujoco(m, c.cfg.self_collision, warmup, steps, &err);
     if (!err.empty()) {
@@ -186,6 +198,8 @@ int main(int argc, char** argv) {
                        {"mujoco_us_p50", mj.p50},
                        {"mujoco_us_p99", mj.p99},
                        {"ratio", ratio},
+                       {"spherical_joints", c.cfg.spherical_joints},
+                       {"spherical_links", spherical_links},
                        {"ours_pelvis_drift_m", ours.z_drift},
                        {"mujoco_pelvis_drift_m", mj.z_drift}});
   }

@@ -33,6 +33,8 @@ world:
   joint_damping_scale: 1.0     # x the model's joint damping
   max_joint_velocity: 100.0    # rad/s
   use_joint_limits: true
+  spherical_joints: false      # true: each 3-revolute chain (hips, spine, neck) is one spherical
+                               # Bullet link; state/commands keep the three angles (README)
   broadphase: dbvt             # dbvt | sap | simple
   solver:
     iterations: 10             # [1, 1000] (20: joint limits tighter in violent whole-body motion)

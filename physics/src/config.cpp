@@ -177,7 +177,7 @@ NodeConfig ParseNodeConfig(const std::string& text, const std::string& source,
     r.Keys(n, "world", {"step_s", "gravity_z", "solver", "self_collision", "collision_margin_m",
                         "contact_breaking_m", "manikin_friction", "manikin_restitution",
                         "joint_damping_scale", "max_joint_velocity", "broadphase",
-                        "use_joint_limits"});
+                        "use_joint_limits", "spherical_joints"});
     WorldConfig& w = c.world;
     r.Get(n, "step_s", &w.step_s, "world", 0, 0.02, true);
     r.Get(n, "gravity_z", &w.gravity_z, "world", -100, 100);
@@ -189,6 +189,7 @@ NodeConfig ParseNodeConfig(const std::string& text, const std::string& source,
     r.Get(n, "joint_damping_scale", &w.joint_damping_scale, "world", 0, 100);
     r.Get(n, "max_joint_velocity", &w.max_joint_velocity, "world", 0, 1e4, true);
     r.Bool(n, "use_joint_limits", &w.use_joint_limits, "world");
+    r.Bool(n, "spherical_joints", &w.spherical_joints, "world");
     r.Str(n, "broadphase", &w.broadphase);
     if (const YAML::Node s = n["solver"]) {
       r.Keys(s, "world.solver", {"iterations", "erp", "erp_joint_limit", "cfm",

@@ -25,17 +25,26 @@ void SpeculativeJointLimit::finalizeMultiDof() {
   m_numDofsFinalized = m_jacSizeBoth;
 }
 
-int SpeculativeJointLimit::getIslandIdA() const {
+namespace {
+int IslandOf(const btMultiBody* body, int link) {
   const btMultiBodyLinkCollider* c =
-      m_linkA < 0 ? m_bodyA->getBaseCollider() : m_bodyA->getLink(m_linkA).m_collider;
+      link < 0 ? body->getBaseCollider() : body->getLink(link).m_collider;
   return c ? c->getIslandTag() : -1;
 }
 
-int SpeculativeJointLimit::getIslandIdB() const {
-  const btMultiBodyLinkCollider* c =
-      m_linkB < 0 ? m_bodyB->getBaseCollider() : m_bodyB->getLink(m_linkB).m_collider;
-  return c ? c->getIslandTag() : -1;
+// Row velocity error for a limit at `distance` (> 0: not yet reached): approach at most at
+// distance / dt (the impulse >= 0 only stops); at or past it, Baumgarte push-back.
+btScalar LimitRhs(btScalar distance, btScalar rel_vel, btScalar erp, btScalar dt) {
+  btScalar velocity_error = -rel_vel;
+  btScalar positional_error = 0;
+  if (distance > 0) velocity_error -= distance / dt;
+  else positional_error = -distance * erp / dt;
+  return positional_error + velocity_error;
 }
+}  // namespace
+
+int SpeculativeJointLimit::getIslandIdA() const { return IslandOf(m_bodyA, m_linkA); }
+int SpeculativeJointLimit::getIslandIdB() const { return IslandOf(m_bodyB, m_linkB); }
 
 void SpeculativeJointLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
                                                  btMultiBodyJacobianData& data,
@@ -77,14 +86,68 @@ void SpeculativeJointLimit::createConstraintRows(btMultiBodyConstraintArray& row
       c.m_relpos1CrossNormal.setZero();
       c.m_relpos2CrossNormal.setZero();
     }
-    // Not yet at the limit: approach at most at distance / dt (impulse >= 0 only stops).
-    // At or past it: Baumgarte push-back with the joint-limit ERP.
-    btScalar velocity_error = -rel_vel;
-    btScalar positional_error = 0;
-    if (distance > 0) velocity_error -= distance / dt;
-    else positional_error = -distance * erp_ / dt;
-    c.m_rhs = (positional_error + velocity_error) * c.m_jacDiagABInv;
+    c.m_rhs = LimitRhs(distance, rel_vel, erp_, dt) * c.m_jacDiagABInv;
     c.m_rhsPenetration = 0;
+  }
+}
+
+SpeculativeChainLimit::SpeculativeChainLimit(btMultiBody* body, int link,
+                                             const spherical::ChainJoint* joint,
+                                             const Eigen::Vector3d& lower,
+                                             const Eigen::Vector3d& upper, btScalar erp)
+    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 6, true,
+                            MULTIBODY_CONSTRAINT_LIMIT),
+      joint_(joint),
+      lower_(lower),
+      upper_(upper),
+      erp_(erp) {
+  finalizeMultiDof();
+}
+
+void SpeculativeChainLimit::finalizeMultiDof() {
+  allocateJacobiansMultiDof();  // zero-initialised; the rows' entries are set every step
+  m_numDofsFinalized = m_jacSizeBoth;
+}
+
+int SpeculativeChainLimit::getIslandIdA() const { return IslandOf(m_bodyA, m_linkA); }
+int SpeculativeChainLimit::getIslandIdB() const { return IslandOf(m_bodyB, m_linkB); }
+
+void SpeculativeChainLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
+                                                 btMultiBodyJacobianData& data,
+                                                 const btContactSolverInfo& info) {
+  if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
+  Eigen::Vector3d q, qd;
+  Eigen::Matrix3d rate_rows;
+  joint_->FromJoint(m_bodyA->getJointPosMultiDof(m_linkA), m_bodyA->getJointVelMultiDof(m_linkA),
+                    &q, &qd, &rate_rows);
+  const btScalar dt = info.m_timeStep;
+  const int offset = 6 + m_bodyA->getLink(m_linkA).m_dofOffset;
+  for (int i = 0; i < 3; ++i) {
+    const btScalar reach = 2 * std::abs(qd(i)) * dt + btScalar(0.01);
+    for (int side = 0; side < 2; ++side) {
+      const int row = 2 * i + side;  // side 0: q_i - lower >= 0; side 1: upper - q_i >= 0
+      const btScalar distance = side ? upper_(i) - q(i) : q(i) - lower_(i);
+      setPosition(row, distance);
+      if (distance > reach) continue;
+      // As SpeculativeJointLimit: the lower row on A, the upper row (negated) on B.
+      btScalar* jac = side ? jacobianB(row) : jacobianA(row);
+      for (int k = 0; k < 3; ++k) jac[offset + k] = (side ? -1 : 1) * rate_rows(i, k);
+      btMultiBodySolverConstraint& c = rows.expandNonInitializing();
+      c.m_orgConstraint = this;
+      c.m_orgDofIndex = row;
+      c.m_multiBodyA = m_bodyA;
+      c.m_multiBodyB = m_bodyB;
+      const btVector3 zero(0, 0, 0);
+      const btScalar rel_vel = fillMultiBodyConstraint(c, data, jacobianA(row), jacobianB(row),
+                                                       zero, zero, zero, zero, 0, info, 0,
+                                                       m_maxAppliedImpulse);
+      c.m_contactNormal1.setZero();
+      c.m_contactNormal2.setZero();
+      c.m_relpos1CrossNormal.setZero();
+      c.m_relpos2CrossNormal.setZero();
+      c.m_rhs = LimitRhs(distance, rel_vel, erp_, dt) * c.m_jacDiagABInv;
+      c.m_rhsPenetration = 0;
+    }
   }
 }
 

@@ -8,6 +8,8 @@
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraint.h>
 
+#include "spherical_chain.h"
+
 namespace vh::physics {
 
 class SpeculativeJointLimit : public btMultiBodyConstraint {
@@ -24,6 +26,29 @@ class SpeculativeJointLimit : public btMultiBodyConstraint {
 
  private:
   btScalar lower_, upper_, erp_;
+};
+
+/// The same limits for the three angles of a chain built as one spherical link (see
+/// spherical_chain.h): angle i's rows act on the link's three dofs with the row
+/// dq_i/domega_b = (E^-1 R_C_b)_i, recomputed from the joint's quaternion every step, with
+/// the same speculative reach and push-back as above. Up to 6 rows (2 per angle).
+class SpeculativeChainLimit : public btMultiBodyConstraint {
+ public:
+  /// joint must outlive the constraint. lower/upper: the chain's angle limits [rad].
+  SpeculativeChainLimit(btMultiBody* body, int link, const spherical::ChainJoint* joint,
+                        const Eigen::Vector3d& lower, const Eigen::Vector3d& upper, btScalar erp);
+
+  void finalizeMultiDof() override;
+  int getIslandIdA() const override;
+  int getIslandIdB() const override;
+  void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
+                            const btContactSolverInfo& info) override;
+  void debugDraw(btIDebugDraw*) override {}
+
+ private:
+  const spherical::ChainJoint* joint_;
+  Eigen::Vector3d lower_, upper_;
+  btScalar erp_;
 };
 
 }  // namespace vh::physics

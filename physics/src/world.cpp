@@ -17,6 +17,7 @@
 #include <spdlog/spdlog.h>
 
 #include "joint_limit.h"
+#include "spherical_chain.h"
 
 #include "vh/manikin/model.h"
 
@@ -69,6 +70,29 @@ void Principal(const Eigen::Matrix3d& I, Eigen::Matrix3d* R, Eigen::Vector3d* d)
 // collision group 0 / mask 0 (TRAPS: a link without a collider loses its constraints).
 bool IsInert(const manikin::Collider& c) { return c.inert; }
 
+// A massless link of a 3-revolute chain: tiny mass at its joint origin, no real collider.
+constexpr double kMaxDummyMass = 1e-3;  // kg (the generator's dummies carry 1e-4)
+bool IsDummy(const manikin::Link& l) {
+  if (l.joint_type != manikin::JointType::kRevolute || l.dof < 0) return false;
+  if (l.mass > kMaxDummyMass || l.com_link.norm() > 1e-9) return false;
+  for (const auto& c : l.colliders)
+    if (!IsInert(c)) return false;
+  return true;
+}
+bool IsIdentity(const Eigen::Isometry3d& X) { return (X.matrix() - Eigen::Matrix4d::Identity()).norm() < 1e-12; }
+
+// Mass properties of rigidly joined bodies: total mass, CoM and inertia about it.
+void Combine(double m0, const Eigen::Vector3d& c0, const Eigen::Matrix3d& I0, double m1,
+             const Eigen::Vector3d& c1, const Eigen::Matrix3d& I1, double* m, Eigen::Vector3d* c,
+             Eigen::Matrix3d* I) {
+  *m = m0 + m1;
+  *c = (m0 * c0 + m1 * c1) / *m;
+  auto shift = [](double mass, const Eigen::Vector3d& r) {
+    return Eigen::Matrix3d(mass * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose()));
+  };
+  *I = I0 + shift(m0, c0 - *c) + I1 + shift(m1, c1 - *c);
+}
+
 }  // namespace
 
 struct World::Impl {
@@ -112,6 +136,21 @@ struct World::Impl {
   std::vector<External> externals;  // capacity reserved at Create
   static constexpr size_t kMaxExternal = 16;
 
+  // Spherical links (WorldConfig::spherical_joints): a 3-revolute chain a -> b -> c with
+  // massless a, b becomes one spherical Bullet link for slot c; a and b have no Bullet link
+  // (slot_bl = kAbsorbed) and their mass is folded into c.
+  static constexpr int kAbsorbed = -2;
+  struct Chain {
+    int slot[3];  // a, b, c (c: the segment)
+    int dof[3];
+    spherical::ChainJoint joint;
+  };
+  std::vector<Chain> chains;
+  std::vector<int> slot_bl;     // per slot: Bullet link (-1 base) or kAbsorbed
+  std::vector<int> slot_chain;  // per slot: chain index (a, b or c of it) or -1
+  std::vector<int> dof_chain;   // per dof: chain index or -1
+  std::vector<std::string> spherical_names;  // link c of each chain
+
   SimState state;
   WorldCounters counters;
   Eigen::VectorXd tau;  // nj
@@ -134,7 +173,8 @@ struct World::Impl {
     bodies.clear();
   }
 
-  int BulletLink(int slot) const { return slot - 1; }  // -1 = base
+  int BulletLink(int slot) const { return slot_bl[static_cast<size_t>(slot)]; }  // -1 = base
+  void FindChains();
   void ReadState() noexcept;
   void ExtractContacts() noexcept;
   void ExcludeInitialOverlaps();
@@ -329,6 +369,41 @@ std::unique_ptr<World> World::Create(const manikin::Model& model, const Scene& s
     w->slot_mass[i] = l.mass;
     w->slot_body_id[i] = i;
   }
+  // Spherical links: fold the chains' dummy masses into their segment (at the pivot).
+  w->slot_bl.resize(static_cast<size_t>(w->num_slots));
+  w->slot_chain.assign(static_cast<size_t>(w->num_slots), -1);
+  w->dof_chain.assign(static_cast<size_t>(nj), -1);
+  if (config.spherical_joints && config.use_joint_limits) w->FindChains();
+  for (size_t k = 0; k < w->chains.size(); ++k) {
+    Impl::Chain& ch = w->chains[k];
+    const manikin::Link& c = model.link(ch.slot[2]);
+    double m = c.mass;
+    Eigen::Vector3d com = c.com_link;
+    Eigen::Matrix3d I = c.inertia_com;
+    for (int d = 0; d < 2; ++d) {  // dummies: mass at the pivot = c's frame origin
+      const manikin::Link& l = model.link(ch.slot[d]);
+      Combine(m, com, I, l.mass, Eigen::Vector3d::Zero(), l.inertia_com, &m, &com, &I);
+      w->slot_mass[static_cast<size_t>(ch.slot[d])] = 0.0;
+      w->X_link_bullet[static_cast<size_t>(ch.slot[d])].setIdentity();
+    }
+    Eigen::Matrix3d R;
+    Principal(I, &R, &inertia[static_cast<size_t>(ch.slot[2])]);
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = R;
+    X.translation() = com;
+    w->X_link_bullet[static_cast<size_t>(ch.slot[2])] = X;
+    w->slot_mass[static_cast<size_t>(ch.slot[2])] = m;
+    ch.joint.R_C_b = R;
+  }
+  {
+    int next = -1;  // the base is Bullet link -1
+    for (int s = 0; s < w->num_slots; ++s) {
+      const int k = w->slot_chain[static_cast<size_t>(s)];
+      const bool absorbed = k >= 0 && w->chains[static_cast<size_t>(k)].slot[2] != s;
+      w->slot_bl[static_cast<size_t>(s)] = absorbed ? Impl::kAbsorbed : next++;
+    }
+  }
+  const int num_bullet_links = 1 + *std::max_element(w->slot_bl.begin(), w->slot_bl.end());
   // Tools: mass properties from their shapes.
   std::vector<btCollisionShape*> tool_shape(scene.tools.size());
   for (size_t t = 0; t < scene.tools.size(); ++t) {
@@ -341,7 +416,7 @@ std::unique_ptr<World> World::Create(const manikin::Model& model, const Scene& s
     w->slot_mass[s] = scene.tools[t].mass_kg;
   }
 
-  w->mb = std::make_unique<btMultiBody>(w->num_slots - 1, root.mass, Bt(inertia[0]),
+  w->mb = std::make_unique<btMultiBody>(num_bullet_links, root.mass, Bt(inertia[0]),
                                         /*fixedBase=*/false, /*canSleep=*/false);
   btMultiBody& mb = *w->mb;
   mb.setBaseWorldTransform(btTransform::getIdentity());
@@ -356,7 +431,12 @@ std::unique_ptr<World> World::Create(const manikin::Model& model, const Scene& s
     const btVector3 parent_com_to_pivot = Bt(Eigen::Vector3d(X_pb_j.translation()));
     const btVector3 pivot_to_com = Bt(Eigen::Vector3d(X_j_b.linear().transpose() * X_j_b.translation()));
     const btVector3 axis = Bt(Eigen::Vector3d(X_j_b.linear().transpose() * axis_joint));
-    const int bl = s - 1, bp = p - 1;
+    const int bl = w->BulletLink(s), bp = w->BulletLink(p);
+    if (w->slot_chain[static_cast<size_t>(s)] >= 0) {  // c of a chain: X_plink_joint is a's
+      mb.setupSpherical(bl, w->slot_mass[s], Bt(inertia[s]), bp, rot_parent_to_this,
+                        parent_com_to_pivot, pivot_to_com, true);
+      return;
+    }
     switch (type) {
       case manikin::JointType::kRevolute:
         mb.setupRevolute(bl, w->slot_mass[s], Bt(inertia[s]), bp, rot_parent_to_this, axis,
@@ -376,8 +456,14 @@ std::unique_ptr<World> World::Create(const manikin::Model& model, const Scene& s
     const manikin::Link& l = model.link(i);
     if (l.joint_type == manikin::JointType::kFloating)
       throw std::invalid_argument("World::Create: link '" + l.name + "' has a floating joint");
-    add_link(i, l.parent, l.X_parent_joint, l.joint_type, l.axis);
     if (l.dof >= 0) w->dof_slot[static_cast<size_t>(l.dof)] = i;
+    const int k = w->slot_chain[static_cast<size_t>(i)];
+    if (k < 0) {
+      add_link(i, l.parent, l.X_parent_joint, l.joint_type, l.axis);
+    } else if (w->chains[static_cast<size_t>(k)].slot[2] == i) {
+      const manikin::Link& a = model.link(w->chains[static_cast<size_t>(k)].slot[0]);
+      add_link(i, a.parent, a.X_parent_joint, l.joint_type, l.axis);
+    }
   }
   for (size_t t = 0; t < scene.tools.size(); ++t) {
     const Tool& tool = scene.tools[t];
@@ -431,6 +517,7 @@ std::unique_ptr<World> World::Create(const manikin::Model& model, const Scene& s
     }
   }
   for (int s = 0; s < w->num_slots; ++s) {
+    if (w->BulletLink(s) == Impl::kAbsorbed) continue;  // no Bullet link: no collider
     btCollisionShape* shape = nullptr;
     bool inert = true;
     double friction = config.manikin_friction, restitution = config.manikin_restitution;
@@ -490,7 +577,20 @@ std::unique_ptr<World> World::Create(const manikin::Model& model, const Scene& s
     };
     for (int i = 1; i < nl; ++i) {
       const manikin::Link& l = model.link(i);
+      if (w->slot_chain[static_cast<size_t>(i)] >= 0) continue;
       if (l.dof >= 0 && l.lower < l.upper) add_limit(i, l.lower, l.upper);
+    }
+    for (const Impl::Chain& ch : w->chains) {  // FindChains checked lower < upper
+      Eigen::Vector3d lo, hi;
+      for (int d = 0; d < 3; ++d) {
+        lo(d) = model.link(ch.slot[d]).lower;
+        hi(d) = model.link(ch.slot[d]).upper;
+      }
+      auto c = std::make_unique<SpeculativeChainLimit>(&mb, w->BulletLink(ch.slot[2]), &ch.joint,
+                                                       lo, hi, config.solver.erp_joint_limit);
+      c->setMaxAppliedImpulse(1e6);
+      world.addMultiBodyConstraint(c.get());
+      w->limits.push_back(std::move(c));
     }
     for (size_t t = 0; t < scene.tools.size(); ++t)
       if (scene.tools[t].attachment == Tool::Attachment::kLimited)
@@ -552,7 +652,8 @@ std::unique_ptr<World> World::Create(const manikin::Model& model, const Scene& s
     w->slot_body_id[static_cast<size_t>(s)] = kObjectIdBase + o;
   }
   for (int s = 0; s < w->num_slots; ++s)
-    w->colliders[static_cast<size_t>(s)]->setUserIndex(w->slot_body_id[static_cast<size_t>(s)]);
+    if (w->colliders[static_cast<size_t>(s)])
+      w->colliders[static_cast<size_t>(s)]->setUserIndex(w->slot_body_id[static_cast<size_t>(s)]);
   w->num_objects = static_cast<int>(st.objects.size());
 
   // --- State storage ---
@@ -596,18 +697,25 @@ void World::Reset(const Eigen::Ref<const Eigen::VectorXd>& q,
   const Eigen::Vector3d v_com = v.head<3>() + omega.cross(X_world_bb.translation() - X_world_base.translation());
   mb.setBaseVel(Bt(v_com));
   mb.setBaseOmega(Bt(omega));
-  for (int s = 1; s < w.num_slots; ++s) {
-    const int bl = w.BulletLink(s);
-    const int dofs = mb.getLink(bl).m_dofCount;
-    if (dofs == 1) {
+  for (int bl = 0; bl < mb.getNumLinks(); ++bl) {
+    if (mb.getLink(bl).m_dofCount == 1) {
       mb.setJointPos(bl, 0.0);
       mb.setJointVel(bl, 0.0);
     }
   }
   for (int j = 0; j < m.nj(); ++j) {
+    if (w.dof_chain[static_cast<size_t>(j)] >= 0) continue;
     const int bl = w.BulletLink(w.dof_slot[static_cast<size_t>(j)]);
     mb.setJointPos(bl, q(7 + j));
     mb.setJointVel(bl, v(6 + j));
+  }
+  for (const Impl::Chain& ch : w.chains) {
+    Eigen::Vector3d qc, vc;
+    for (int d = 0; d < 3; ++d) qc(d) = q(7 + ch.dof[d]), vc(d) = v(6 + ch.dof[d]);
+    double quat[4], omega[3];
+    ch.joint.ToJoint(qc, vc, quat, omega);
+    mb.setJointPosMultiDof(w.BulletLink(ch.slot[2]), quat);
+    mb.setJointVelMultiDof(w.BulletLink(ch.slot[2]), omega);
   }
   mb.clearForcesAndTorques();
   btAlignedObjectArray<btQuaternion> scratch_q;
@@ -644,6 +752,61 @@ void World::Reset(const Eigen::Ref<const Eigen::VectorXd>& q,
   w.state.contacts_dropped = 0;
   for (auto& o : w.state.objects) o.contact_force_N.setZero();
   for (auto& f : w.state.link_contact_force_N) f.setZero();
+}
+
+// 3-revolute chains a -> b -> c that can be one spherical link: a and b massless (IsDummy),
+// each the only child of its parent in the chain, b and c with identity joint frames (the
+// three axes meet at a's joint origin), mutually orthogonal axes, and limits that keep the
+// chain away from its singularity (|q2| <= kMaxMiddleAngle) and q1, q3 inside atan2's
+// range. Chains that fail stay three revolutes (logged once).
+void World::Impl::FindChains() {
+  const manikin::Model& m = *model;
+  const int nl = m.num_links();
+  std::vector<int> children(static_cast<size_t>(nl), 0);
+  for (int i = 1; i < nl; ++i) ++children[static_cast<size_t>(m.link(i).parent)];
+  for (const Tool& t : scene.tools) ++children[static_cast<size_t>(m.LinkIndex(t.link))];
+  for (int ic = 1; ic < nl; ++ic) {
+    const manikin::Link& c = m.link(ic);
+    if (c.joint_type != manikin::JointType::kRevolute || c.dof < 0 || IsDummy(c)) continue;
+    const int ib = c.parent;
+    if (ib <= 0 || !IsDummy(m.link(ib))) continue;
+    const int ia = m.link(ib).parent;
+    if (ia <= 0 || !IsDummy(m.link(ia))) continue;
+    const manikin::Link& b = m.link(ib);
+    const manikin::Link& a = m.link(ia);
+    if (slot_chain[static_cast<size_t>(ia)] >= 0 || IsDummy(m.link(a.parent))) continue;
+    std::string why;
+    spherical::ChainAxes axes;
+    if (children[static_cast<size_t>(ia)] != 1 || children[static_cast<size_t>(ib)] != 1)
+      why = "a massless link has another child";
+    else if (!IsIdentity(b.X_parent_joint) || !IsIdentity(c.X_parent_joint))
+      why = "the axes do not meet in one point";
+    else if (!spherical::MakeChainAxes(a.axis, b.axis, c.axis, &axes))
+      why = "the axes are not mutually orthogonal";
+    else if (!(a.lower < a.upper && b.lower < b.upper && c.lower < c.upper))
+      why = "an angle has no limits";
+    else if (std::max(-b.lower, b.upper) > spherical::kMaxMiddleAngle)
+      why = "the middle angle's limits [" + std::to_string(b.lower) + ", " + std::to_string(b.upper) +
+            "] rad reach within 20 deg of the singularity at +-pi/2";
+    else if (std::max({-a.lower, a.upper, -c.lower, c.upper}) > spherical::kMaxOuterAngle)
+      why = "an outer angle's limits reach +-pi";
+    if (!why.empty()) {
+      spdlog::info("physics: chain {} -> {} -> {} stays three revolutes: {}", a.name, b.name,
+                   c.name, why);
+      continue;
+    }
+    Chain ch;
+    ch.slot[0] = ia, ch.slot[1] = ib, ch.slot[2] = ic;
+    ch.dof[0] = a.dof, ch.dof[1] = b.dof, ch.dof[2] = c.dof;
+    ch.joint.axes = axes;
+    const int k = static_cast<int>(chains.size());
+    for (int d = 0; d < 3; ++d) {
+      slot_chain[static_cast<size_t>(ch.slot[d])] = k;
+      dof_chain[static_cast<size_t>(ch.dof[d])] = k;
+    }
+    chains.push_back(ch);
+    spherical_names.push_back(c.name);
+  }
 }
 
 // Segments that already overlap in the neutral configuration (a hanging hand in a thick
@@ -691,13 +854,21 @@ void World::Impl::ReadState() noexcept {
   state.v.head<3>() = Ei(b.getBaseVel()) - omega.cross(X_world_bb.translation() - X_world_base.translation());
   state.v.segment<3>(3) = omega;
   for (int j = 0; j < m.nj(); ++j) {
+    if (dof_chain[static_cast<size_t>(j)] >= 0) continue;
     const int bl = BulletLink(dof_slot[static_cast<size_t>(j)]);
     state.q(7 + j) = b.getJointPos(bl);
     state.v(6 + j) = b.getJointVel(bl);
   }
+  for (const Chain& ch : chains) {
+    const int bl = BulletLink(ch.slot[2]);
+    Eigen::Vector3d qc, vc;
+    ch.joint.FromJoint(b.getJointPosMultiDof(bl), b.getJointVelMultiDof(bl), &qc, &vc, nullptr);
+    for (int d = 0; d < 3; ++d) state.q(7 + ch.dof[d]) = qc(d), state.v(6 + ch.dof[d]) = vc(d);
+  }
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   double mass = 0;
   for (int s = 0; s < num_links; ++s) {
+    if (!colliders[static_cast<size_t>(s)]) continue;  // absorbed: mass folded into its segment
     c += slot_mass[static_cast<size_t>(s)] * Ei(colliders[static_cast<size_t>(s)]->getWorldTransform().getOrigin());
     mass += slot_mass[static_cast<size_t>(s)];
   }
@@ -712,8 +883,8 @@ void World::Impl::ReadState() noexcept {
     if (s >= 0) {
       X_world_bullet = Ei(colliders[static_cast<size_t>(s)]->getWorldTransform());
       // compTreeLinkVelocities gives link-frame velocities of each Bullet frame (CoM).
-      const btVector3& wl = tree_omega[static_cast<int>(s)];
-      const btVector3& vl = tree_vel[static_cast<int>(s)];
+      const btVector3& wl = tree_omega[BulletLink(s) + 1];
+      const btVector3& vl = tree_vel[BulletLink(s) + 1];
       w = X_world_bullet.linear() * Ei(wl);
       vel = X_world_bullet.linear() * Ei(vl);
     } else {
@@ -800,8 +971,22 @@ StepStatus World::Step(const Eigen::Ref<const Eigen::VectorXd>& tau_joint) noexc
   mb.clearForcesAndTorques();
   const Eigen::VectorXd& damping = m.damping();
   for (int j = 0; j < nj; ++j) {
+    if (w.dof_chain[static_cast<size_t>(j)] >= 0) continue;
     const int bl = w.BulletLink(w.dof_slot[static_cast<size_t>(j)]);
     mb.addJointTorque(bl, w.tau(j) - w.cfg.joint_damping_scale * damping(j) * mb.getJointVel(bl));
+  }
+  // Spherical links: the chain's three torques as the joint's generalized force of equal
+  // power, tau_b = (E^-1 R_C_b)^T tau_rev (spherical_chain.h).
+  for (const Impl::Chain& ch : w.chains) {
+    const int bl = w.BulletLink(ch.slot[2]);
+    Eigen::Vector3d qc, vc;
+    Eigen::Matrix3d rate_rows;
+    ch.joint.FromJoint(mb.getJointPosMultiDof(bl), mb.getJointVelMultiDof(bl), &qc, &vc, &rate_rows);
+    Eigen::Vector3d tau_rev;
+    for (int d = 0; d < 3; ++d)
+      tau_rev(d) = w.tau(ch.dof[d]) - w.cfg.joint_damping_scale * damping(ch.dof[d]) * vc(d);
+    const Eigen::Vector3d tau_b = rate_rows.transpose() * tau_rev;
+    for (int d = 0; d < 3; ++d) mb.addJointTorqueMultiDof(bl, d, tau_b(d));
   }
   for (size_t t = 0; t < w.tool_slot.size(); ++t) {
     const Tool& tool = w.scene.tools[t];
@@ -811,14 +996,18 @@ StepStatus World::Step(const Eigen::Ref<const Eigen::VectorXd>& tau_joint) noexc
   }
   for (const auto& e : w.externals) {
     if (e.body >= 0 && e.body < w.num_links) {
-      const btVector3 com = w.colliders[static_cast<size_t>(e.body)]->getWorldTransform().getOrigin();
+      // A force on a chain's massless link goes to the chain's segment (same point).
+      int body = e.body;
+      if (w.BulletLink(body) == Impl::kAbsorbed)
+        body = w.chains[static_cast<size_t>(w.slot_chain[static_cast<size_t>(body)])].slot[2];
+      const btVector3 com = w.colliders[static_cast<size_t>(body)]->getWorldTransform().getOrigin();
       const btVector3 torque = (Bt(e.p) - com).cross(Bt(e.f));
-      if (e.body == 0) {
+      if (body == 0) {
         mb.addBaseForce(Bt(e.f));
         mb.addBaseTorque(torque);
       } else {
-        mb.addLinkForce(w.BulletLink(e.body), Bt(e.f));
-        mb.addLinkTorque(w.BulletLink(e.body), torque);
+        mb.addLinkForce(w.BulletLink(body), Bt(e.f));
+        mb.addLinkTorque(w.BulletLink(body), torque);
       }
     } else {
       const int o = e.body - kObjectIdBase;
@@ -850,6 +1039,9 @@ const SimState& World::state() const noexcept { return impl_->state; }
 const WorldCounters& World::counters() const noexcept { return impl_->counters; }
 const manikin::Model& World::model() const noexcept { return *impl_->model; }
 const WorldConfig& World::config() const noexcept { return impl_->cfg; }
+const std::vector<std::string>& World::spherical_links() const noexcept {
+  return impl_->spherical_names;
+}
 
 int World::ObjectIndex(const std::string& name) const {
   for (size_t i = 0; i < impl_->state.objects.size(); ++i)
@@ -879,6 +1071,11 @@ void World::ClearExternalForces() noexcept { impl_->externals.clear(); }
 Eigen::Isometry3d World::LinkPose(int link) const noexcept {
   const Impl& w = *impl_;
   if (link < 0 || link >= w.num_links) return Eigen::Isometry3d::Identity();
+  if (w.BulletLink(link) == Impl::kAbsorbed) {  // a or b of a chain: its parent's pose x joint
+    const manikin::Link& l = w.model->link(link);
+    return LinkPose(l.parent) * l.X_parent_joint *
+           Eigen::AngleAxisd(w.state.q(7 + l.dof), l.axis);
+  }
   return Ei(w.colliders[static_cast<size_t>(link)]->getWorldTransform()) *
          w.X_link_bullet[static_cast<size_t>(link)].inverse();
 }

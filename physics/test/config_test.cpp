@@ -24,11 +24,19 @@ TEST(Config, ShippedFileLoadsWithItsDocumentedDefaults) {
   EXPECT_EQ(c.world.solver.iterations, d.solver.iterations);
   EXPECT_EQ(c.world.solver.friction_directions, d.solver.friction_directions);
   EXPECT_EQ(c.world.broadphase, d.broadphase);
+  EXPECT_EQ(c.world.spherical_joints, d.spherical_joints);
   EXPECT_DOUBLE_EQ(c.posture_hold.kp_per_effort, PostureHoldConfig{}.kp_per_effort);
   EXPECT_DOUBLE_EQ(c.safe_hold.stale_after_s, SafeHoldConfig{}.stale_after_s);
   EXPECT_NE(c.scene.find("scenes/table_lean.yaml"), std::string::npos);  // resolved path
   EXPECT_EQ(c.lockstep_schedule, NodeConfig::Schedule::kSequential);
   EXPECT_EQ(c.lockstep_schedule, NodeConfig{}.lockstep_schedule);
+}
+
+TEST(Config, SphericalJointsIsABoolean) {
+  EXPECT_TRUE(ParseNodeConfig("world: {spherical_joints: true}\n", "p.yaml").world.spherical_joints);
+  EXPECT_FALSE(ParseNodeConfig("world: {spherical_joints: false}\n", "p.yaml").world.spherical_joints);
+  const std::string e = Error("world: {spherical_joints: maybe}\n");
+  EXPECT_NE(e.find("spherical_joints"), std::string::npos) << e;
 }
 
 TEST(Config, LockstepScheduleIsSequentialOrPipelined) {

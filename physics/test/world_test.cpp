@@ -14,8 +14,20 @@
 #include "vh/physics/world.h"
 #include "vh/testing/alloc_counter.h"
 
+// Built twice: vh_physics_world_test (revolute chains) and vh_physics_world_spherical_test
+// (VH_SPHERICAL_JOINTS=1: every accuracy test with WorldConfig::spherical_joints on).
+#ifndef VH_SPHERICAL_JOINTS
+#define VH_SPHERICAL_JOINTS 0
+#endif
+
 namespace vh::physics {
 namespace {
+
+WorldConfig Config() {
+  WorldConfig c;
+  c.spherical_joints = VH_SPHERICAL_JOINTS != 0;
+  return c;
+}
 
 const manikin::Model& Manikin41() {
   static const manikin::Model m = [] {
@@ -69,7 +81,7 @@ TEST(World, MultibodyHasTheModelsDynamics) {
   const manikin::Model m = SmallTree();
   Scene scene;
   scene.floor.enabled = false;
-  WorldConfig cfg;
+  WorldConfig cfg = Config();
   cfg.step_s = 1e-6;  // one explicit step ~ the acceleration at (q, v)
   cfg.use_joint_limits = false;
   auto world = World::Create(m, scene, cfg);
@@ -106,7 +118,9 @@ TEST(World, MultibodyHasTheModelsDynamics) {
 
 TEST(World, StandsUnderPostureHoldFor10s) {
   const manikin::Model& m = Manikin41();
-  auto world = World::Create(m, Scene{}, WorldConfig{});
+  auto world = World::Create(m, Scene{}, Config());
+  // The spherical build does build spherical links (hips, lumbar, thoracic, neck).
+  EXPECT_EQ(world->spherical_links().size(), VH_SPHERICAL_JOINTS ? 5u : 0u);
   PostureHold hold(m, PostureHoldConfig{}.kp_per_effort, PostureHoldConfig{}.kd_per_effort, true, true);
   const Eigen::VectorXd q0 = m.NeutralConfiguration();
   hold.SetReference(q0.tail(m.nj()));
@@ -132,7 +146,7 @@ struct Standing {
   std::unique_ptr<PostureHold> hold;
   Eigen::VectorXd tau;
   Standing(const manikin::Model& m, const Scene& scene, const Eigen::VectorXd& q,
-           const WorldConfig& cfg = WorldConfig{})
+           const WorldConfig& cfg = Config())
       : world(World::Create(m, scene, cfg)),
         hold(std::make_unique<PostureHold>(m, 4.0, 0.15, true, true)),
         tau(Eigen::VectorXd::Zero(m.nj())) {
@@ -174,7 +188,7 @@ TEST(World, HandPressedOnATableDoesNotPenetrateAndTheTableTakesTheForce) {
   // Where the hand is: a table top 1 mm below it, reaching down to the floor.
   double z_low, x_hand, y_hand;
   {
-    auto probe = World::Create(m, Scene{}, WorldConfig{});
+    auto probe = World::Create(m, Scene{}, Config());
     probe->Reset(q, Eigen::VectorXd::Zero(m.nv()));
     z_low = LowestBoxZ(*probe, hand);
     const Eigen::Vector3d c = probe->LinkPose(hand) * m.link(hand).colliders[0].X_link_shape.translation();
@@ -245,7 +259,7 @@ TEST(World, AnArmDrivenIntoTheBodyIsStoppedByContact) {
   auto run = [&](bool self_collision, double* angle, double* max_pen, int* arm_trunk) {
     Scene scene;
     scene.floor.enabled = false;
-    WorldConfig cfg;
+    WorldConfig cfg = Config();
     cfg.gravity_z = 0;
     cfg.self_collision = self_collision;
     auto w = World::Create(m, scene, cfg);
@@ -291,7 +305,7 @@ TEST(World, JointLimitsHoldUnderFullEffortTorques) {
   const manikin::Model& m = Manikin41();
   Scene scene;
   scene.floor.enabled = false;
-  WorldConfig cfg;
+  WorldConfig cfg = Config();
   cfg.gravity_z = 0;
   cfg.self_collision = false;  // so every joint can reach its limit
   auto w = World::Create(m, scene, cfg);
@@ -341,7 +355,7 @@ TEST(World, PushingABoxMovesItWithBalancedMomentum) {
   const manikin::Model& m = Manikin41();
   const int hand = m.RoleLink(manikin::Role::kRightHand);
   const Eigen::VectorXd q = ElbowBent(m);  // the hand forward, clear of the legs
-  auto probe = World::Create(m, Scene{}, WorldConfig{});
+  auto probe = World::Create(m, Scene{}, Config());
   probe->Reset(q, Eigen::VectorXd::Zero(m.nv()));
   const manikin::Collider& hc = m.link(hand).colliders[0];
   const Eigen::Vector3d c = probe->LinkPose(hand) * hc.X_link_shape.translation();
@@ -398,8 +412,8 @@ TEST(World, SameTorquesGiveBitIdenticalStates) {
     }
     return std::make_pair(w.state().q, w.state().v);
   };
-  auto w1 = World::Create(m, scene, WorldConfig{});
-  auto w2 = World::Create(m, scene, WorldConfig{});
+  auto w1 = World::Create(m, scene, Config());
+  auto w2 = World::Create(m, scene, Config());
   const auto a = run(*w1);
   const auto b = run(*w2);
   ASSERT_EQ(a.first.size(), b.first.size());
@@ -425,7 +439,7 @@ TEST(World, StepAllocatesNothing) {
 
 TEST(World, RejectsNonFiniteTorquesAndBadToolLinks) {
   const manikin::Model& m = Manikin41();
-  auto w = World::Create(m, Scene{}, WorldConfig{});
+  auto w = World::Create(m, Scene{}, Config());
   Eigen::VectorXd tau = Eigen::VectorXd::Zero(m.nj());
   tau(3) = std::numeric_limits<double>::infinity();
   EXPECT_EQ(w->Step(tau), StepStatus::kRejectedTorque);
@@ -435,7 +449,7 @@ TEST(World, RejectsNonFiniteTorquesAndBadToolLinks) {
   const Scene bad = ParseScene("tools:\n  - name: drill\n    link: r_hnd\n    shape: box\n    size: [0.1, 0.1, 0.1]\n",
                                "bad.yaml");
   try {
-    World::Create(m, bad, WorldConfig{});
+    World::Create(m, bad, Config());
     ADD_FAILURE() << "no error for an unknown tool link";
   } catch (const SceneError& e) {
     EXPECT_EQ(e.line(), 2);

@@ -36,6 +36,14 @@ struct WorldConfig {
   double joint_damping_scale = 1.0;        // [0, 100]: x the model's per-joint damping
   double max_joint_velocity = 100.0;       // rad/s, Bullet's clamp (safety net)
   bool use_joint_limits = true;
+  // Build each 3-revolute chain of the manikin (hips, spine, neck: two massless links and a
+  // segment, orthogonal axes through one point) as ONE spherical Bullet link instead of
+  // three revolutes: fewer links, so every contact and limit row costs less. The state keeps
+  // the model's three angles and rates per chain, the command its three torques (mapped to
+  // the joint's generalized force of equal power), each angle keeps its limit. Chains whose
+  // middle-angle limits come within 20 deg of the singularity (the shoulders' abduction to
+  // 180 deg) stay revolute; needs use_joint_limits. See physics/README.md.
+  bool spherical_joints = false;
   // Broadphase: "dbvt" (dynamic AABB tree), "sap" (sweep and prune, 3D axis sweep in a
   // +-50 m box) or "simple" (all pairs; fine for a few dozen colliders).
   std::string broadphase = "dbvt";

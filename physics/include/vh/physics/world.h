@@ -126,6 +126,10 @@ class World {
                         const Eigen::Vector3d& point_world) noexcept;
   void ClearExternalForces() noexcept;
 
+  /// Links whose 3-revolute chain is one spherical Bullet link (WorldConfig::
+  /// spherical_joints; empty when off), in link order.
+  const std::vector<std::string>& spherical_links() const noexcept;
+
   /// World pose of a manikin link's frame as simulated (for tests and tools).
   Eigen::Isometry3d LinkPose(int link) const noexcept;
 
