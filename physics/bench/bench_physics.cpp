@@ -126,6 +126,8 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "timed steps per case")->check(CLI::Range(100, 1000000));
   app.add_option("--warmup", warmup, "untimed steps before (feet settle)")->check(CLI::Range(0, 100000));
   app.add_flag("--tuning", tuning, "also time solver/collision variants at ~40 DoF");
+  std::string only;
+  app.add_option("--only", only, "run only the cases named NAME (e.g. for a profile)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);  // World::Create's notes would cut the table
 
@@ -135,7 +137,10 @@ int main(int argc, char** argv) {
     vh::physics::WorldConfig cfg;
   };
   std::vector<Case> cases;
-  const vh::physics::WorldConfig base;
+  // "standing" and the tuning variants: three revolutes per chain (the model's own layout);
+  // "standing_spherical": WorldConfig::spherical_joints.
+  vh::physics::WorldConfig base;
+  base.spherical_joints = false;
   cases.push_back({"standing", vh::manikin::Skeleton::kReduced, base});
   cases.push_back({"standing", vh::manikin::Skeleton::kStandard, base});
   cases.push_back({"standing", vh::manikin::Skeleton::kExtended, base});
@@ -171,12 +176,25 @@ int main(int argc, char** argv) {
     c = base;
     c.use_joint_limits = false;
     cases.push_back({"standing_nolimits", vh::manikin::Skeleton::kStandard, c});
+    // The same levers on top of the spherical links, at 41 and 20 DoF.
+    for (auto sk : {vh::manikin::Skeleton::kStandard, vh::manikin::Skeleton::kReduced}) {
+      c = sph;
+      c.solver.iterations = 5;
+      cases.push_back({"spherical_iter5", sk, c});
+      c = sph;
+      c.solver.friction_directions = 1;
+      cases.push_back({"spherical_friction1", sk, c});
+      c = sph;
+      c.self_collision = false;
+      cases.push_back({"spherical_noself", sk, c});
+    }
   }
 
   nlohmann::json results = nlohmann::json::array();
   std::printf("%-20s %4s %10s %10s %12s %12s %8s %10s %10s\n", "case", "dof", "ours_p50", "ours_p99",
               "mujoco_p50", "mujoco_p99", "ratio", "ours_dz_m", "mj_dz_m");
   for (const auto& c : cases) {
+    if (!only.empty() && c.name != only) continue;
     vh::manikin::AnthropometricSpec spec;
     spec.skeleton = c.skeleton;
     const Model m = vh::manikin::GenerateModel(spec);

@@ -197,6 +197,54 @@ TEST(SphericalWorld, ChainsAreTheHipsSpineAndNeckNotTheShoulders) {
                   ->spherical_links().empty());  // no 3-revolute chain at 20 DoF
 }
 
+TEST(SphericalWorld, SelfCollisionStillSkipsEachSegmentAndItsNearestAncestor) {
+  // Hips and spine driven to deep flexion (thighs into the pelvis' box, abdomen into the
+  // pelvis): the overlap filter must keep excluding each segment and its nearest ancestor
+  // with a collider, now the spherical link's direct parent; other pairs still collide.
+  const manikin::Model m = Generated(manikin::Skeleton::kStandard);
+  Scene scene;
+  scene.floor.enabled = false;
+  WorldConfig cfg = Spherical(true);
+  cfg.gravity_z = 0;
+  auto w = World::Create(m, scene, cfg);
+  ASSERT_EQ(w->spherical_links().size(), 5u);
+  // Nearest ancestor with a real collider, per link.
+  auto has_collider = [&](int l) {
+    for (const auto& c : m.link(l).colliders)
+      if (!c.inert) return true;
+    return false;
+  };
+  auto ancestor = [&](int l) {
+    int a = m.link(l).parent;
+    while (a >= 0 && !has_collider(a)) a = m.link(a).parent;
+    return a;
+  };
+  PostureHold pd(m, 4.0, 0.15, false, false);
+  Eigen::VectorXd ref = m.NeutralConfiguration().tail(m.nj());
+  for (const char* j : {"l_hip_flexion", "r_hip_flexion", "lumbar_flexion", "thoracic_flexion",
+                        "neck_flexion", "l_elbow_flexion", "r_elbow_flexion"}) {
+    const int i = m.JointIndex(j);
+    ASSERT_GE(i, 0) << j;
+    ref(i) = (std::abs(m.lower_limits()(i)) > m.upper_limits()(i) ? m.lower_limits()(i) : m.upper_limits()(i));
+  }
+  pd.SetReference(ref);
+  Eigen::VectorXd tau(m.nj());
+  int adjacent = 0, others = 0;
+  for (int k = 0; k < 1500; ++k) {
+    pd.Compute(w->state().q, w->state().v, 0, 0, tau);
+    ASSERT_EQ(w->Step(tau), StepStatus::kOk);
+    const SimState& s = w->state();
+    for (int i = 0; i < s.num_contacts; ++i) {
+      const int a = s.contacts[i].body_a, b = s.contacts[i].body_b;
+      if (a < 0 || b < 0 || a >= m.num_links() || b >= m.num_links()) continue;
+      if (ancestor(a) == b || ancestor(b) == a) ++adjacent;
+      else ++others;
+    }
+  }
+  EXPECT_EQ(adjacent, 0);
+  EXPECT_GT(others, 0);  // the folded body does touch itself (e.g. thighs and trunk/arms)
+}
+
 // A state well inside the limits, moving, for the dynamics checks.
 void MovingState(const manikin::Model& m, Eigen::VectorXd* q, Eigen::VectorXd* v) {
   *q = m.NeutralConfiguration();
