@@ -5,8 +5,8 @@
 
 namespace vh::physics::spherical {
 
-bool MakeChainAxes(const Eigen::Vector3d& a1, const Eigen::Vector3d& a2,
-                   const Eigen::Vector3d& a3, ChainAxes* out) noexcept {
+bool MakeChainAxes(const Eigen::Vector3d& a1, const Eigen::Vector3d& a2, const Eigen::Vector3d& a3,
+                   ChainAxes* out) noexcept {
   constexpr double kTol = 1e-9;
   for (const Eigen::Vector3d* a : {&a1, &a2, &a3})
     if (std::abs(a->norm() - 1.0) > kTol) return false;

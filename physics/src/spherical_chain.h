@@ -40,8 +40,8 @@ struct ChainAxes {
 
 /// Axes of a chain; false (and *out unchanged) unless they are unit and mutually
 /// orthogonal within 1e-9.
-bool MakeChainAxes(const Eigen::Vector3d& a1, const Eigen::Vector3d& a2,
-                   const Eigen::Vector3d& a3, ChainAxes* out) noexcept;
+bool MakeChainAxes(const Eigen::Vector3d& a1, const Eigen::Vector3d& a2, const Eigen::Vector3d& a3,
+                   ChainAxes* out) noexcept;
 
 /// R_J_C(q) = Rot(a1, q1) Rot(a2, q2) Rot(a3, q3).
 Eigen::Matrix3d ChainRotation(const ChainAxes& ax, const Eigen::Vector3d& q) noexcept;

@@ -79,7 +79,9 @@ bool IsDummy(const manikin::Link& l) {
     if (!IsInert(c)) return false;
   return true;
 }
-bool IsIdentity(const Eigen::Isometry3d& X) { return (X.matrix() - Eigen::Matrix4d::Identity()).norm() < 1e-12; }
+bool IsIdentity(const Eigen::Isometry3d& X) {
+  return (X.matrix() - Eigen::Matrix4d::Identity()).norm() < 1e-12;
+}
 
 // Mass properties of rigidly joined bodies: total mass, CoM and inertia about it.
 void Combine(double m0, const Eigen::Vector3d& c0, const Eigen::Matrix3d& I0, double m1,
@@ -88,7 +90,8 @@ void Combine(double m0, const Eigen::Vector3d& c0, const Eigen::Matrix3d& I0, do
   *m = m0 + m1;
   *c = (m0 * c0 + m1 * c1) / *m;
   auto shift = [](double mass, const Eigen::Vector3d& r) {
-    return Eigen::Matrix3d(mass * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose()));
+    return Eigen::Matrix3d(mass *
+                           (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose()));
   };
   *I = I0 + shift(m0, c0 - *c) + I1 + shift(m1, c1 - *c);
 }
@@ -786,8 +789,8 @@ void World::Impl::FindChains() {
     else if (!(a.lower < a.upper && b.lower < b.upper && c.lower < c.upper))
       why = "an angle has no limits";
     else if (std::max(-b.lower, b.upper) > spherical::kMaxMiddleAngle)
-      why = "the middle angle's limits [" + std::to_string(b.lower) + ", " + std::to_string(b.upper) +
-            "] rad reach within 20 deg of the singularity at +-pi/2";
+      why = "the middle angle's limits [" + std::to_string(b.lower) + ", " +
+            std::to_string(b.upper) + "] rad reach within 20 deg of the singularity at +-pi/2";
     else if (std::max({-a.lower, a.upper, -c.lower, c.upper}) > spherical::kMaxOuterAngle)
       why = "an outer angle's limits reach +-pi";
     if (!why.empty()) {
@@ -981,7 +984,8 @@ StepStatus World::Step(const Eigen::Ref<const Eigen::VectorXd>& tau_joint) noexc
     const int bl = w.BulletLink(ch.slot[2]);
     Eigen::Vector3d qc, vc;
     Eigen::Matrix3d rate_rows;
-    ch.joint.FromJoint(mb.getJointPosMultiDof(bl), mb.getJointVelMultiDof(bl), &qc, &vc, &rate_rows);
+    ch.joint.FromJoint(mb.getJointPosMultiDof(bl), mb.getJointVelMultiDof(bl), &qc, &vc,
+                       &rate_rows);
     Eigen::Vector3d tau_rev;
     for (int d = 0; d < 3; ++d)
       tau_rev(d) = w.tau(ch.dof[d]) - w.cfg.joint_damping_scale * damping(ch.dof[d]) * vc(d);

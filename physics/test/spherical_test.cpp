@@ -5,6 +5,7 @@
 // revolutes (trajectories).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -17,9 +18,9 @@
 namespace vh::physics {
 namespace {
 
-using spherical::ChainAxes;
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
+using spherical::ChainAxes;
 
 // The generator's axis orders (left/midline: y, -x, z; right side mirrored: -y, x, -z as
 // in the hips and shoulders), a general orthonormal triad and its left-handed mirror.
@@ -40,18 +41,25 @@ std::vector<ChainAxes> AxisSets() {
 }
 
 Vector3d RandomAngles(std::mt19937& rng) {
-  std::uniform_real_distribution<double> outer(-spherical::kMaxOuterAngle, spherical::kMaxOuterAngle);
-  std::uniform_real_distribution<double> middle(-spherical::kMaxMiddleAngle, spherical::kMaxMiddleAngle);
+  std::uniform_real_distribution<double> outer(-spherical::kMaxOuterAngle,
+                                               spherical::kMaxOuterAngle);
+  std::uniform_real_distribution<double> middle(-spherical::kMaxMiddleAngle,
+                                                spherical::kMaxMiddleAngle);
   return {outer(rng), middle(rng), outer(rng)};
 }
 
-Vector3d Vee(const Matrix3d& S) { return {S(2, 1) - S(1, 2), S(0, 2) - S(2, 0), S(1, 0) - S(0, 1)}; }
+Vector3d Vee(const Matrix3d& S) {
+  return {S(2, 1) - S(1, 2), S(0, 2) - S(2, 0), S(1, 0) - S(0, 1)};
+}
 
 TEST(SphericalChain, AxesMustBeOrthonormal) {
   ChainAxes ax;
-  EXPECT_FALSE(spherical::MakeChainAxes(Vector3d::UnitY(), Vector3d::UnitY(), Vector3d::UnitZ(), &ax));
-  EXPECT_FALSE(spherical::MakeChainAxes(Vector3d(0, 2, 0), Vector3d::UnitX(), Vector3d::UnitZ(), &ax));
-  EXPECT_TRUE(spherical::MakeChainAxes(-Vector3d::UnitY(), Vector3d::UnitX(), -Vector3d::UnitZ(), &ax));
+  EXPECT_FALSE(
+      spherical::MakeChainAxes(Vector3d::UnitY(), Vector3d::UnitY(), Vector3d::UnitZ(), &ax));
+  EXPECT_FALSE(
+      spherical::MakeChainAxes(Vector3d(0, 2, 0), Vector3d::UnitX(), Vector3d::UnitZ(), &ax));
+  EXPECT_TRUE(
+      spherical::MakeChainAxes(-Vector3d::UnitY(), Vector3d::UnitX(), -Vector3d::UnitZ(), &ax));
   EXPECT_DOUBLE_EQ(ax.lambda, -1.0);  // (-y, x, -z) is left-handed
 }
 
@@ -78,13 +86,16 @@ TEST(SphericalChain, RateMatrixIsTheFiniteDifferenceOfTheRotation) {
     for (int k = 0; k < 50; ++k) {
       const Vector3d q = RandomAngles(rng), qd(n(rng), n(rng), n(rng));
       const Matrix3d R = spherical::ChainRotation(ax, q);
-      const Matrix3d dR = (spherical::ChainRotation(ax, q + h * qd) -
-                           spherical::ChainRotation(ax, q - h * qd)) / (2 * h);
+      const Matrix3d dR =
+          (spherical::ChainRotation(ax, q + h * qd) - spherical::ChainRotation(ax, q - h * qd)) /
+          (2 * h);
       // omega in C: [omega]x = R^T dR/dt.
       const Vector3d omega_fd = 0.5 * Vee(R.transpose() * dR);
       EXPECT_LT((spherical::RateMatrix(ax, q) * qd - omega_fd).norm(), 1e-8 * (1 + qd.norm()));
       EXPECT_LT((spherical::InverseRateMatrix(ax, q) * spherical::RateMatrix(ax, q) -
-                 Matrix3d::Identity()).norm(), 1e-12);
+                 Matrix3d::Identity())
+                    .norm(),
+                1e-12);
       EXPECT_NEAR(std::abs(spherical::RateMatrix(ax, q).determinant()), std::cos(q(1)), 1e-12);
     }
   }
@@ -95,7 +106,8 @@ TEST(SphericalChain, TorqueMapDoesTheSamePower) {
   std::normal_distribution<double> n(0, 1);
   for (const ChainAxes& ax : AxisSets()) {
     for (int k = 0; k < 50; ++k) {
-      const Vector3d q = RandomAngles(rng), qd(n(rng), n(rng), n(rng)), tau_rev(n(rng), n(rng), n(rng));
+      const Vector3d q = RandomAngles(rng), qd(n(rng), n(rng), n(rng)),
+                     tau_rev(n(rng), n(rng), n(rng));
       const Matrix3d Einv = spherical::InverseRateMatrix(ax, q);
       const Vector3d tau_s = Einv.transpose() * tau_rev;
       const Vector3d omega = spherical::RateMatrix(ax, q) * qd;
@@ -131,8 +143,10 @@ TEST(SphericalChain, BulletJointStateRoundTrips) {
       EXPECT_LT((qd2 - qd).norm(), 1e-11 * (1 + qd.norm()));
       // The rotation Bullet gets is the chain's, seen in the Bullet frame.
       const Eigen::Quaterniond qb(quat[3], quat[0], quat[1], quat[2]);
-      EXPECT_LT((j.R_C_b * qb.toRotationMatrix() * j.R_C_b.transpose() -
-                 spherical::ChainRotation(ax, q)).norm(), 1e-12);
+      EXPECT_LT(
+          (j.R_C_b * qb.toRotationMatrix() * j.R_C_b.transpose() - spherical::ChainRotation(ax, q))
+              .norm(),
+          1e-12);
     }
   }
 }
@@ -192,9 +206,12 @@ TEST(SphericalWorld, ChainsAreTheHipsSpineAndNeckNotTheShoulders) {
   nolimits.use_joint_limits = false;
   EXPECT_TRUE(World::Create(m41, scene, nolimits)->spherical_links().empty());
   EXPECT_EQ(World::Create(Generated(manikin::Skeleton::kExtended), scene, Spherical(true))
-                ->spherical_links().size(), 14u);  // 9 spinal, 3 cervical, 2 hips
+                ->spherical_links()
+                .size(),
+            14u);  // 9 spinal, 3 cervical, 2 hips
   EXPECT_TRUE(World::Create(Generated(manikin::Skeleton::kReduced), scene, Spherical(true))
-                  ->spherical_links().empty());  // no 3-revolute chain at 20 DoF
+                  ->spherical_links()
+                  .empty());  // no 3-revolute chain at 20 DoF
 }
 
 TEST(SphericalWorld, SelfCollisionStillSkipsEachSegmentAndItsNearestAncestor) {
@@ -225,7 +242,8 @@ TEST(SphericalWorld, SelfCollisionStillSkipsEachSegmentAndItsNearestAncestor) {
                         "neck_flexion", "l_elbow_flexion", "r_elbow_flexion"}) {
     const int i = m.JointIndex(j);
     ASSERT_GE(i, 0) << j;
-    ref(i) = (std::abs(m.lower_limits()(i)) > m.upper_limits()(i) ? m.lower_limits()(i) : m.upper_limits()(i));
+    ref(i) = (std::abs(m.lower_limits()(i)) > m.upper_limits()(i) ? m.lower_limits()(i)
+                                                                  : m.upper_limits()(i));
   }
   pd.SetReference(ref);
   Eigen::VectorXd tau(m.nj());
@@ -237,8 +255,10 @@ TEST(SphericalWorld, SelfCollisionStillSkipsEachSegmentAndItsNearestAncestor) {
     for (int i = 0; i < s.num_contacts; ++i) {
       const int a = s.contacts[i].body_a, b = s.contacts[i].body_b;
       if (a < 0 || b < 0 || a >= m.num_links() || b >= m.num_links()) continue;
-      if (ancestor(a) == b || ancestor(b) == a) ++adjacent;
-      else ++others;
+      if (ancestor(a) == b || ancestor(b) == a)
+        ++adjacent;
+      else
+        ++others;
     }
   }
   EXPECT_EQ(adjacent, 0);
@@ -248,7 +268,8 @@ TEST(SphericalWorld, SelfCollisionStillSkipsEachSegmentAndItsNearestAncestor) {
 // A state well inside the limits, moving, for the dynamics checks.
 void MovingState(const manikin::Model& m, Eigen::VectorXd* q, Eigen::VectorXd* v) {
   *q = m.NeutralConfiguration();
-  q->segment<4>(3) = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Vector3d(1, -1, 2).normalized())).coeffs();
+  q->segment<4>(3) =
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Vector3d(1, -1, 2).normalized())).coeffs();
   *v = Eigen::VectorXd::Zero(m.nv());
   v->head<6>() << 0.1, -0.2, 0.3, 0.4, -0.3, 0.2;
   for (int j = 0; j < m.nj(); ++j) {
@@ -285,7 +306,8 @@ TEST(SphericalWorld, BulletSphericalVelocityIsInTheChildFrame) {
   manikin::Data d(m);
   manikin::ForwardKinematics(m, d, w->state().q);
   for (int i = 0; i < m.num_links(); ++i)
-    EXPECT_LT((w->LinkPose(i).matrix() - d.X_world_link[i].matrix()).norm(), 1e-9) << m.link(i).name;
+    EXPECT_LT((w->LinkPose(i).matrix() - d.X_world_link[i].matrix()).norm(), 1e-9)
+        << m.link(i).name;
 }
 
 TEST(SphericalWorld, HasTheModelsDynamicsInTheModelsCoordinates) {
@@ -351,8 +373,10 @@ Difference Compare(const manikin::Model& m, const Scene& scene, WorldConfig cfg,
     }
     EXPECT_EQ(rev->Step(tau), StepStatus::kOk);
     EXPECT_EQ(sph->Step(tau), StepStatus::kOk);
-    out.q = std::max(out.q, (rev->state().q.tail(m.nj()) - sph->state().q.tail(m.nj())).cwiseAbs().maxCoeff());
-    out.v = std::max(out.v, (rev->state().v.tail(m.nj()) - sph->state().v.tail(m.nj())).cwiseAbs().maxCoeff());
+    out.q = std::max(
+        out.q, (rev->state().q.tail(m.nj()) - sph->state().q.tail(m.nj())).cwiseAbs().maxCoeff());
+    out.v = std::max(
+        out.v, (rev->state().v.tail(m.nj()) - sph->state().v.tail(m.nj())).cwiseAbs().maxCoeff());
     out.base = std::max(out.base, (rev->state().q.head<3>() - sph->state().q.head<3>()).norm());
   }
   return out;
