@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -39,8 +40,10 @@ Stats Summarise(std::vector<double>& us) {
   return s;
 }
 
-Stats RunOurs(const Model& m, const vh::physics::WorldConfig& cfg, int warmup, int steps) {
+Stats RunOurs(const Model& m, const vh::physics::WorldConfig& cfg, int warmup, int steps,
+              int* spherical_links) {
   auto world = vh::physics::World::Create(m, vh::physics::Scene{}, cfg);
+  *spherical_links = static_cast<int>(world->spherical_links().size());
   vh::physics::PostureHold hold(m, 4.0, 0.15, true, true, cfg.step_s);
   hold.SetReference(m.NeutralConfiguration().tail(m.nj()));
   Eigen::VectorXd tau(m.nj());
@@ -123,7 +126,10 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "timed steps per case")->check(CLI::Range(100, 1000000));
   app.add_option("--warmup", warmup, "untimed steps before (feet settle)")->check(CLI::Range(0, 100000));
   app.add_flag("--tuning", tuning, "also time solver/collision variants at ~40 DoF");
+  std::string only;
+  app.add_option("--only", only, "run only the cases named NAME (e.g. for a profile)");
   CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);  // World::Create's notes would cut the table
 
   struct Case {
     std::string name;
@@ -131,10 +137,20 @@ int main(int argc, char** argv) {
     vh::physics::WorldConfig cfg;
   };
   std::vector<Case> cases;
-  const vh::physics::WorldConfig base;
+  // "standing" and the tuning variants: three revolutes per chain (the model's own layout);
+  // "standing_spherical": WorldConfig::spherical_joints.
+  vh::physics::WorldConfig base;
+  base.spherical_joints = false;
   cases.push_back({"standing", vh::manikin::Skeleton::kReduced, base});
   cases.push_back({"standing", vh::manikin::Skeleton::kStandard, base});
   cases.push_back({"standing", vh::manikin::Skeleton::kExtended, base});
+  // The 3-revolute chains as spherical links (WorldConfig::spherical_joints; at 20 DoF the
+  // model has no such chain, so the row measures the same world as "standing").
+  auto sph = base;
+  sph.spherical_joints = true;
+  cases.push_back({"standing_spherical", vh::manikin::Skeleton::kReduced, sph});
+  cases.push_back({"standing_spherical", vh::manikin::Skeleton::kStandard, sph});
+  cases.push_back({"standing_spherical", vh::manikin::Skeleton::kExtended, sph});
   if (tuning) {
     auto c = base;
     c.solver.iterations = 5;
@@ -160,16 +176,30 @@ int main(int argc, char** argv) {
     c = base;
     c.use_joint_limits = false;
     cases.push_back({"standing_nolimits", vh::manikin::Skeleton::kStandard, c});
+    // The same levers on top of the spherical links, at 41 and 20 DoF.
+    for (auto sk : {vh::manikin::Skeleton::kStandard, vh::manikin::Skeleton::kReduced}) {
+      c = sph;
+      c.solver.iterations = 5;
+      cases.push_back({"spherical_iter5", sk, c});
+      c = sph;
+      c.solver.friction_directions = 1;
+      cases.push_back({"spherical_friction1", sk, c});
+      c = sph;
+      c.self_collision = false;
+      cases.push_back({"spherical_noself", sk, c});
+    }
   }
 
   nlohmann::json results = nlohmann::json::array();
   std::printf("%-20s %4s %10s %10s %12s %12s %8s %10s %10s\n", "case", "dof", "ours_p50", "ours_p99",
               "mujoco_p50", "mujoco_p99", "ratio", "ours_dz_m", "mj_dz_m");
   for (const auto& c : cases) {
+    if (!only.empty() && c.name != only) continue;
     vh::manikin::AnthropometricSpec spec;
     spec.skeleton = c.skeleton;
     const Model m = vh::manikin::GenerateModel(spec);
-    const Stats ours = RunOurs(m, c.cfg, warmup, steps);
+    int spherical_links = 0;
+    const Stats ours = RunOurs(m, c.cfg, warmup, steps, &spherical_links);
     std::string err;
     const Stats mj = RunMujoco(m, c.cfg.self_collision, warmup, steps, &err);
     if (!err.empty()) {
@@ -186,6 +216,8 @@ int main(int argc, char** argv) {
                        {"mujoco_us_p50", mj.p50},
                        {"mujoco_us_p99", mj.p99},
                        {"ratio", ratio},
+                       {"spherical_joints", c.cfg.spherical_joints},
+                       {"spherical_links", spherical_links},
                        {"ours_pelvis_drift_m", ours.z_drift},
                        {"mujoco_pelvis_drift_m", mj.z_drift}});
   }
