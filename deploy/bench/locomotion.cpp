@@ -86,8 +86,8 @@ std::string Expand(std::string s, const std::string& root, const std::string& sh
 }
 
 std::vector<Job> FindJobs(const std::string& root, const std::string& shared, const std::string& only,
-                          const std::vector<std::string>& sets, const std::vector<double>& statures,
-                          std::vector<std::string>* skipped) {
+                          const std::vector<std::string>& sets, const std::vector<std::string>& physics_sets,
+                          const std::vector<double>& statures, std::vector<std::string>* skipped) {
   std::vector<Job> jobs;
   std::vector<fs::path> dirs;
   for (const auto& e : fs::directory_iterator(fs::path(root) / "deploy" / "scenarios")) dirs.push_back(e.path());
@@ -120,6 +120,13 @@ std::vector<Job> FindJobs(const std::string& root, const std::string& shared, co
       YAML::Emitter em;
       em << doc;
       j.controller_yaml = em.c_str();
+    }
+    if (!physics_sets.empty()) {
+      YAML::Node doc = YAML::Load(j.physics_yaml);
+      for (const auto& kv : physics_sets) vh::inproc::SetYamlPath(doc, kv);
+      YAML::Emitter em;
+      em << doc;
+      j.physics_yaml = em.c_str();
     }
     j.duration_s = n["duration_s"].as<double>();
     j.walking = n["walking"] && n["walking"].as<bool>();
@@ -294,7 +301,7 @@ int main(int argc, char** argv) {
   std::string root = VH_SOURCE_DIR, json_out, only, shared;
   double duration = 0;
   bool no_progress = false;
-  std::vector<std::string> sets;
+  std::vector<std::string> sets, physics_sets;
   std::vector<double> statures;
   app.add_option("--json", json_out, "write {\"benchmark\":\"locomotion\",\"results\":[...]} to this file");
   app.add_option("--scenarios", only, "comma-separated scenarios (default: every one with 'bench: locomotion')");
@@ -304,6 +311,9 @@ int main(int argc, char** argv) {
   app.add_option("--set", sets,
                  "override KEY.PATH=VALUE in every scenario's controller YAML after its variant's overrides, to "
                  "compare options (repeat; e.g. --set controller.balance.brake_time_s=0.1)");
+  app.add_option("--set-physics", physics_sets,
+                 "override KEY.PATH=VALUE in every scenario's physics YAML, to compare physics options (repeat; "
+                 "e.g. --set-physics world.spherical_joints=true)");
   app.add_option("--stature", statures, "only the avatars of this stature [m] (repeat; default: every avatar)");
   app.add_flag("--no-progress", no_progress, "no progress line");
   TraceOptions tr;
@@ -315,7 +325,7 @@ int main(int argc, char** argv) {
   try {
     if (shared.empty()) shared = fs::weakly_canonical(fs::path(root) / ".." / "shared" / "data").string();
     std::vector<std::string> skipped;
-    const auto jobs = FindJobs(root, shared, only, sets, statures, &skipped);
+    const auto jobs = FindJobs(root, shared, only, sets, physics_sets, statures, &skipped);
     for (const auto& s : skipped) std::fprintf(stderr, "vh-bench-locomotion: skipped %s\n", s.c_str());
     if (jobs.empty()) {
       std::fprintf(stderr, "vh-bench-locomotion: nothing to run\n");
@@ -393,6 +403,7 @@ int main(int argc, char** argv) {
                 static_cast<int>(rows.size()), falls, actor, avatar, pel.size(),
                 pel.empty() ? 0.0 : pel[pel.size() / 2]);
     for (const auto& kv : sets) std::printf("with --set %s\n", kv.c_str());
+    for (const auto& kv : physics_sets) std::printf("with --set-physics %s\n", kv.c_str());
     std::printf("units: c = cm, m = ms (lag) or m; margin = min delta/d^2 (CoM criterion) or the capture-point margin "
                 "[m]; unreq = avatar lift-offs the actor did not ask for\n");
     if (!json_out.empty()) {
