@@ -48,5 +48,7 @@ if(VH_WITH_BENCHMARKS)
   find_package(CLI11 CONFIG REQUIRED)
   find_package(nlohmann_json REQUIRED)
   add_executable(vh-bench-controller bench/bench_controller.cpp)
-  target_link_libraries(vh-bench-controller PRIVATE vh::controller CLI11::CLI11 nlohmann_json::nlohmann_json)
+  # vh::physics: the physics step of the same manikin, timed in the same run.
+  target_link_libraries(vh-bench-controller PRIVATE vh::controller vh::physics CLI11::CLI11
+                        nlohmann_json::nlohmann_json)
 endif()

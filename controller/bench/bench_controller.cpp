@@ -1,5 +1,8 @@
 // vh-bench-controller: time per control step (model update + tasks + priorities + guides +
-// LCP) of the generated manikin at 20, 41 and 78 DoF, balance LCP active and inactive.
+// LCP) of the generated manikin at 20, 41 and 76 DoF, balance LCP active and inactive, and
+// in the same run the physics step (vh::physics World::Step of the same standing manikin,
+// as vh-bench-physics times it) at each DoF: control p99 / physics p50 says whether the
+// pipelined lockstep is bound by physics (issue 14's goal at 41 DoF: <= 1).
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -12,6 +15,8 @@
 #include "vh/controller/controller.h"
 #include "vh/manikin/anthropometry.h"
 #include "vh/manikin/dynamics.h"
+#include "vh/physics/posture_hold.h"
+#include "vh/physics/world.h"
 
 using namespace vh;
 
@@ -24,12 +29,43 @@ struct Result {
   double lcp_active_fraction;
 };
 
-Result Run(manikin::Skeleton sk, bool lcp_active, int iters, bool stepping = false) {
+manikin::Model BenchModel(manikin::Skeleton sk) {
   manikin::AnthropometricSpec spec;
   spec.stature_m = 1.75;
   spec.mass_kg = 70;
   spec.skeleton = sk;
-  const manikin::Model model = manikin::GenerateModel(spec);
+  return manikin::GenerateModel(spec);
+}
+
+// The physics step of the same manikin standing on the floor (default WorldConfig:
+// self-collision, joint limits), PD posture hold with gravity and stance compensation
+// computed outside the timed step: exactly vh-bench-physics's "standing" case.
+struct PhysicsResult {
+  int dof;
+  double p50, p99;
+};
+PhysicsResult RunPhysics(manikin::Skeleton sk, int warmup, int steps) {
+  const manikin::Model m = BenchModel(sk);
+  const physics::WorldConfig cfg;
+  auto world = physics::World::Create(m, physics::Scene{}, cfg);
+  physics::PostureHold hold(m, 4.0, 0.15, true, true, cfg.step_s);
+  hold.SetReference(m.NeutralConfiguration().tail(m.nj()));
+  Eigen::VectorXd tau(m.nj());
+  std::vector<double> us;
+  us.reserve(static_cast<std::size_t>(steps));
+  for (int k = 0; k < warmup + steps; ++k) {
+    hold.Compute(world->state().q, world->state().v, 1.0, 1.0, tau);
+    const auto t0 = std::chrono::steady_clock::now();
+    world->Step(tau);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (k >= warmup) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  }
+  std::sort(us.begin(), us.end());
+  return {m.nv(), us[us.size() / 2], us[std::min(us.size() - 1, us.size() * 99 / 100)]};
+}
+
+Result Run(manikin::Skeleton sk, bool lcp_active, int iters, bool stepping = false) {
+  const manikin::Model model = BenchModel(sk);
   controller::ControllerConfig cfg = controller::ControllerConfig::Defaults();
   cfg.stepping.enabled = stepping;
   if (stepping) cfg.balance.criterion = controller::BalanceConfig::Criterion::kCapturePoint;
@@ -117,28 +153,55 @@ Result Run(manikin::Skeleton sk, bool lcp_active, int iters, bool stepping = fal
 
 int main(int argc, char** argv) {
   CLI::App app("vh-bench-controller: time per control step (model update, tasks, priorities, "
-               "guides, balance LCP) at 20/41/78 DoF, LCP active and inactive; at 41 DoF also with stepping");
+               "guides, balance LCP) at 20/41/76 DoF, LCP active and inactive; at 41 DoF also with stepping; "
+               "the physics step of the same manikin in the same run, and control p99 / physics p50");
   std::string json_path;
-  int iters = 5000;
+  int iters = 5000, physics_steps = 3000;
   app.add_option("--json", json_path, "write the results as JSON to FILE");
   app.add_option("--iterations", iters, "timed steps per case")->check(CLI::Range(100, 1000000));
+  app.add_option("--physics-steps", physics_steps, "timed physics steps per DoF (after 500 untimed)")
+      ->check(CLI::Range(100, 1000000));
   CLI11_PARSE(app, argc, argv);
   std::vector<Result> results;
-  for (auto sk : {manikin::Skeleton::kReduced, manikin::Skeleton::kStandard, manikin::Skeleton::kExtended})
+  std::vector<PhysicsResult> phys;
+  // Per DoF the physics step right before the control cases, so both see the same machine.
+  for (auto sk : {manikin::Skeleton::kReduced, manikin::Skeleton::kStandard, manikin::Skeleton::kExtended}) {
+    phys.push_back(RunPhysics(sk, 500, physics_steps));
     for (bool active : {false, true}) results.push_back(Run(sk, active, iters));
-  // Stepping on (support phases, placement, capture-point rows) beside the same cases off.
-  for (bool active : {false, true}) results.push_back(Run(manikin::Skeleton::kStandard, active, iters, true));
-  std::printf("%-14s %5s %9s %9s %9s %9s %8s %10s\n", "case", "dof", "p50_us", "p90_us", "p99_us", "max_us",
-              "lcp_rows", "lcp_active");
+    // Stepping on (support phases, placement, capture-point rows) beside the same cases off.
+    if (sk == manikin::Skeleton::kStandard)
+      for (bool active : {false, true}) results.push_back(Run(sk, active, iters, true));
+  }
+  auto physics_p50 = [&](int dof) {
+    for (const auto& p : phys)
+      if (p.dof == dof) return p.p50;
+    return 0.0;
+  };
+  std::printf("%-14s %5s %9s %9s %9s %9s %8s %10s %12s %10s\n", "case", "dof", "p50_us", "p90_us", "p99_us",
+              "max_us", "lcp_rows", "lcp_active", "physics_p50", "p99/phys");
   for (const auto& r : results)
-    std::printf("%-14s %5d %9.1f %9.1f %9.1f %9.1f %8d %9.0f%%\n", r.name.c_str(), r.dof, r.p50, r.p90, r.p99,
-                r.max, r.lcp_size, 100 * r.lcp_active_fraction);
+    std::printf("%-14s %5d %9.1f %9.1f %9.1f %9.1f %8d %9.0f%% %12.1f %10.2f\n", r.name.c_str(), r.dof, r.p50,
+                r.p90, r.p99, r.max, r.lcp_size, 100 * r.lcp_active_fraction, physics_p50(r.dof),
+                r.p99 / physics_p50(r.dof));
+  for (const auto& p : phys)
+    std::printf("%-14s %5d %9.1f %9s %9.1f   (World::Step, standing, same manikin)\n", "physics", p.dof, p.p50, "",
+                p.p99);
+  // The goal's number: the worst control p99 at 41 DoF (every case) over physics p50 there.
+  double worst41 = 0.0;
+  for (const auto& r : results)
+    if (r.dof == 41) worst41 = std::max(worst41, r.p99 / physics_p50(r.dof));
+  std::printf("control_p99_over_physics_p50 at 41 DoF (worst case): %.2f\n", worst41);
   if (!json_path.empty()) {
     nlohmann::json j;
     j["name"] = "controller";
     for (const auto& r : results)
       j["results"].push_back({{"case", r.name}, {"dof", r.dof}, {"p50_us", r.p50}, {"p90_us", r.p90},
-                              {"p99_us", r.p99}, {"max_us", r.max}, {"lcp_active_fraction", r.lcp_active_fraction}});
+                              {"p99_us", r.p99}, {"max_us", r.max}, {"lcp_active_fraction", r.lcp_active_fraction},
+                              {"physics_p50_us", physics_p50(r.dof)},
+                              {"control_p99_over_physics_p50", r.p99 / physics_p50(r.dof)}});
+    for (const auto& p : phys)
+      j["physics"].push_back({{"case", "standing"}, {"dof", p.dof}, {"p50_us", p.p50}, {"p99_us", p.p99}});
+    j["control_p99_over_physics_p50_41dof"] = worst41;
     std::ofstream f(json_path);
     f << j.dump(2) << "\n";
   }
