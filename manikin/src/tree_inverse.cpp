@@ -50,6 +50,10 @@ bool TreeInverse::Factor(const Eigen::Ref<const Eigen::MatrixXd>& M) noexcept {
       rk[p] = a;
     }
   }
+  return true;
+}
+
+void TreeInverse::Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) noexcept {
   // Rows of Y = L^-1 (L Y = I, ancestors first): y_k = e_k - sum_{m anc k} L_km y_m.
   for (int k = 0; k < nv_; ++k) {
     const int b = chain_begin_[static_cast<size_t>(k)], len = chain_begin_[static_cast<size_t>(k) + 1] - b;
@@ -65,10 +69,6 @@ bool TreeInverse::Factor(const Eigen::Ref<const Eigen::MatrixXd>& M) noexcept {
     }
     for (int p = 0; p < len; ++p) Y_(k, chain_[static_cast<size_t>(b + p)]) = yk[p];
   }
-  return true;
-}
-
-void TreeInverse::Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) const noexcept {
   // M^-1 = Y D^-1 Y^T: column a is sum over k on a's chain of Y_ak / D_k times column k of Y,
   // which is nonzero only on k's subtree (rows >= k).
   for (int a = 0; a < nv_; ++a) {
@@ -78,6 +78,35 @@ void TreeInverse::Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) const noexcept {
       const int k = chain_[static_cast<size_t>(c)];
       col.tail(nv_ - k).noalias() += (Y_(a, k) * dinv_[k]) * Y_.col(k).tail(nv_ - k);
     }
+  }
+}
+
+// M x = b as L^T D L x = b: u = L^-T b from the leaves up (once u_k is final, all its
+// descendants having been done, it leaves b_j -= L_kj u_k on each ancestor j), u /= D, then
+// x = L^-1 u from the root down (x_k = u_k - sum over ancestors j of L_kj x_j).
+void TreeInverse::SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const noexcept {
+  for (int k = nv_ - 1; k >= 0; --k) {
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    const double xk = x[k];
+    for (int c = b + 1; c < e; ++c) x[chain_[static_cast<size_t>(c)]] -= rows_[c] * xk;
+  }
+  for (int k = 0; k < nv_; ++k) {
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    double s = x[k] / rows_[b];
+    for (int c = b + 1; c < e; ++c) s -= rows_[c] * x[chain_[static_cast<size_t>(c)]];
+    x[k] = s;
+  }
+}
+
+void TreeInverse::SolveColumnsInPlace(Eigen::Ref<RowMajorMatrix> B) const noexcept {
+  for (int k = nv_ - 1; k >= 0; --k) {
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    for (int c = b + 1; c < e; ++c) B.row(chain_[static_cast<size_t>(c)]) -= rows_[c] * B.row(k);
+  }
+  for (int k = 0; k < nv_; ++k) {
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    B.row(k) *= 1.0 / rows_[b];
+    for (int c = b + 1; c < e; ++c) B.row(k) -= rows_[c] * B.row(chain_[static_cast<size_t>(c)]);
   }
 }
 

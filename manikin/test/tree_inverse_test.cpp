@@ -49,6 +49,42 @@ TEST(TreeInverse, MatchesDenseCholeskyInverse) {
   }
 }
 
+// M x = b solved through the tree (one vector, and several right-hand sides as the columns
+// of a row-major matrix) against a dense Cholesky solve, and the residual M x - b.
+TEST(TreeInverse, SolveMatchesDenseCholeskySolve) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (const auto& [name, m] : testing::AllModels()) {
+    Data d(m);
+    TreeInverse tree(m);
+    const int nv = m.nv();
+    double worst = 0.0, worst_res = 0.0, worst_res_dense = 0.0;
+    for (int trial = 0; trial < 10; ++trial) {
+      Eigen::VectorXd q, v;
+      testing::RandomState(m, rng, &q, &v);
+      ComputeAll(m, d, q, v);
+      ASSERT_TRUE(tree.Factor(d.M)) << name;
+      TreeInverse::RowMajorMatrix B(nv, 7);
+      for (int i = 0; i < B.size(); ++i) B.data()[i] = n01(rng);
+      const Eigen::MatrixXd dense = d.M.llt().solve(Eigen::MatrixXd(B));
+      TreeInverse::RowMajorMatrix X = B;
+      tree.SolveColumnsInPlace(X);
+      worst = std::max(worst, (Eigen::MatrixXd(X) - dense).norm() / dense.norm());
+      worst_res = std::max(worst_res, (d.M * Eigen::MatrixXd(X) - Eigen::MatrixXd(B)).norm() / B.norm());
+      worst_res_dense = std::max(worst_res_dense, (d.M * dense - Eigen::MatrixXd(B)).norm() / B.norm());
+      for (int c = 0; c < B.cols(); ++c) {
+        Eigen::VectorXd x = B.col(c);
+        tree.SolveInPlace(x);
+        worst = std::max(worst, (x - dense.col(c)).norm() / dense.col(c).norm());
+      }
+    }
+    std::printf("%-16s nv %2d: |x - dense| / |dense| %.2e, |M x - b| / |b| %.2e (dense Cholesky %.2e)\n",
+                name.c_str(), nv, worst, worst_res, worst_res_dense);
+    EXPECT_LT(worst, 1e-10) << name;
+    EXPECT_LT(worst_res, 10 * worst_res_dense + 1e-14) << name;
+  }
+}
+
 // A matrix with the tree's sparsity but not positive definite is reported, not inverted.
 TEST(TreeInverse, RejectsIndefiniteMatrix) {
   const Model m = testing::GeneratedModels().front().model;

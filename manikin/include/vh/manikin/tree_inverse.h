@@ -12,8 +12,14 @@
 // and each joint dof's parent is the dof of its nearest ancestor link that has one (5 for
 // the links on the root).
 //
-// Real-time: the constructor allocates; Factor() and Inverse() are noexcept and allocate
-// nothing.
+// Solves M x = b without forming M^-1 (SolveInPlace, SolveColumnsInPlace): x = L^-1 D^-1 L^-T b, one pass up
+// the tree and one down, about 2 n times the mean chain length multiply-adds per right-hand
+// side (~800 at 41 dofs, where M^-1 b with a formed M^-1 costs n^2 = 1700 and forming it
+// 2e4). With several right-hand sides stored as the columns of a row-major matrix, every
+// update is a contiguous row axpy over all of them.
+//
+// Real-time: the constructor allocates; Factor(), Inverse() and the solves are noexcept
+// and allocate nothing.
 #include <Eigen/Core>
 #include <vector>
 
@@ -25,11 +31,17 @@ class TreeInverse {
  public:
   explicit TreeInverse(const Model& model);
 
-  /// Factors M (nv x nv, symmetric; only the lower triangle is read). False if a pivot is
-  /// not positive (M not positive definite); the factor is then unusable.
+  using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+  /// Factors M (nv x nv, symmetric; only the lower triangle is read) as L^T D L. False if a
+  /// pivot is not positive (M not positive definite); the factor is then unusable.
   bool Factor(const Eigen::Ref<const Eigen::MatrixXd>& M) noexcept;
-  /// Writes the full symmetric M^-1 of the last successful Factor().
-  void Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) const noexcept;
+  /// Writes the full symmetric M^-1 of the last successful Factor() (computes L^-1 first).
+  void Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) noexcept;
+  /// x <- M^-1 x (x: nv) with the last successful Factor(). RT-safe.
+  void SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const noexcept;
+  /// B <- M^-1 B (B: nv x m, row-major: each column one right-hand side). RT-safe.
+  void SolveColumnsInPlace(Eigen::Ref<RowMajorMatrix> B) const noexcept;
 
   int nv() const noexcept { return nv_; }
   /// The parent dof of each dof (-1 for dof 0).
