@@ -156,16 +156,18 @@ int main(int argc, char** argv) {
                "guides, balance LCP) at 20/41/76 DoF, LCP active and inactive; at 41 DoF also with stepping; "
                "the physics step of the same manikin in the same run, and control p99 / physics p50");
   std::string json_path;
-  int iters = 5000, physics_steps = 3000;
+  int iters = 5000, physics_steps = 3000, only_dof = 0;
   app.add_option("--json", json_path, "write the results as JSON to FILE");
   app.add_option("--iterations", iters, "timed steps per case")->check(CLI::Range(100, 1000000));
   app.add_option("--physics-steps", physics_steps, "timed physics steps per DoF (after 500 untimed)")
       ->check(CLI::Range(100, 1000000));
+  app.add_option("--dof", only_dof, "only the cases of this DoF count (20, 41 or 76; e.g. for a profile)");
   CLI11_PARSE(app, argc, argv);
   std::vector<Result> results;
   std::vector<PhysicsResult> phys;
   // Per DoF the physics step right before the control cases, so both see the same machine.
   for (auto sk : {manikin::Skeleton::kReduced, manikin::Skeleton::kStandard, manikin::Skeleton::kExtended}) {
+    if (only_dof > 0 && BenchModel(sk).nv() != only_dof) continue;
     phys.push_back(RunPhysics(sk, 500, physics_steps));
     for (bool active : {false, true}) results.push_back(Run(sk, active, iters));
     // Stepping on (support phases, placement, capture-point rows) beside the same cases off.

@@ -94,6 +94,12 @@ struct Controller::Impl {
   // Dynamics workspace.
   Eigen::LLT<MatrixXd> llt;
   manikin::TreeInverse tree;
+  using RowMatrix = manikin::TreeInverse::RowMajorMatrix;
+  bool dense_reference = false;  // UseDenseReference: M^-1 and A formed (tests)
+  bool tree_ok = true;           // this step's M factored through the tree (else dense M^-1)
+  RowMatrix Bsolve;              // nv x max(12, task rows): right-hand sides of M^-1 B
+  MatrixXd JW, XJt;              // lean projector: J A (rows x nv), X J^T (12 x rows)
+  VectorXd tmp_nc2, acol, ecol;  // ApplyA's X x; a column of A; its unit vector
   MatrixXd Minv, A, Jc, MinvJcT, Lc, X, Jtmp, J_all, Jd, Mlcp;
   VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gvec, tau_free,
       tau_lcp, last_tau_lcp, gen, vdot, vdot_free, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, gamma_low_pass,
@@ -183,12 +189,65 @@ struct Controller::Impl {
   // Clamp, the one-step prediction under the torques sent, foot wrenches, haptic feedback.
   void StageOutput(CommandOut* out) noexcept;
 
+  // ---- products with the contact-consistent inverse inertia A = M^-1 - M^-1 Jc^T X ----------
+  // (X = (Jc M^-1 Jc^T)^-1 Jc M^-1). Lean: A is never formed; M^-1 through the tree's factor
+  // of M and the feet's nc columns. dense_reference: the dense A of StageContacts.
+  // B <- M^-1 B (the columns of B).
+  void MinvSolve(Eigen::Ref<RowMatrix> B) noexcept {
+    if (tree_ok) {
+      tree.SolveColumnsInPlace(B);
+      return;
+    }
+    auto T = JW.topLeftCorner(B.cols(), nv);  // free here: JW is written after every use
+    T.noalias() = B.transpose() * Minv;       // Minv symmetric
+    B = T.transpose();
+  }
+  // out = A x (out and x distinct).
+  void ApplyA(const VectorXd& x, VectorXd& out) noexcept {
+    if (dense_reference) {
+      out.noalias() = A * x;
+      return;
+    }
+    out = x;
+    if (tree_ok) tree.SolveInPlace(out);
+    else out.noalias() = Minv * x;
+    if (nc > 0) {
+      auto t = tmp_nc2.head(nc);
+      t.noalias() = X.topRows(nc) * x;
+      out.noalias() -= MinvJcT.leftCols(nc) * t;
+    }
+  }
+  // Column (= row) i of A, in acol.
+  const VectorXd& AColumn(int i) noexcept {
+    if (dense_reference) {
+      acol = A.col(i);
+    } else {
+      ecol.setZero();
+      ecol[i] = 1.0;
+      ApplyA(ecol, acol);
+    }
+    return acol;
+  }
+  // JW.topRows(m) = J A for the m stacked task rows J (A symmetric: (A J^T)^T).
+  void TaskRowsTimesA(const Eigen::Ref<const MatrixXd>& J) noexcept {
+    const int m = static_cast<int>(J.rows());
+    auto B = Bsolve.topLeftCorner(nv, m);
+    B = J.transpose();
+    MinvSolve(B);
+    if (nc > 0) {
+      auto T = XJt.topLeftCorner(nc, m);
+      T.noalias() = X.topRows(nc) * J.transpose();
+      B.noalias() -= MinvJcT.leftCols(nc) * T;
+    }
+    JW.topRows(m) = B.transpose();
+  }
+
   // Feet-held acceleration under joint torques tau.
   void Accel(const VectorXd& tau, VectorXd& vdot) noexcept {
     gen.head<6>().setZero();
     gen.tail(nj) = tau;
     tmp_nv = gen - data.bias;
-    vdot.noalias() = A * tmp_nv;
+    ApplyA(tmp_nv, vdot);
     vdot += c;
   }
   // The balance point predicted over (tv, ta): the CoM, or its capture point
@@ -238,6 +297,12 @@ struct Controller::Impl {
     const int max_rows = 6 * static_cast<int>(tasks.size()) + 1;
     Minv.setZero(nv, nv);
     A.setZero(nv, nv);
+    Bsolve.setZero(nv, std::max(12, max_rows));
+    JW.setZero(std::max(12, max_rows), nv);
+    XJt.setZero(12, max_rows);
+    tmp_nc2.setZero(12);
+    acol.setZero(nv);
+    ecol.setZero(nv);
     Jc.setZero(12, nv);
     MinvJcT.setZero(nv, 12);
     Lc.setZero(12, 12);
@@ -742,6 +807,8 @@ bool Controller::SetGuideActive(const char* name, bool active) noexcept {
   return false;
 }
 
+void Controller::UseDenseReference(bool on) noexcept { impl_->dense_reference = on; }
+
 void Controller::Reset() noexcept {
   auto& im = *impl_;
   for (auto& g : im.guides) {
@@ -822,21 +889,29 @@ void Controller::Impl::StageContacts(Diagnostics& dg) noexcept {
   const int nc = im.nc;
 
   // ---- contact-consistent inverse inertia A and drift c -----------------------------------
-  // M^-1 through the tree (manikin::TreeInverse: no fill-in, ~5x fewer operations than a
-  // dense Cholesky and two triangular solves); the dense path only if a pivot is not
-  // positive.
-  if (im.tree.Factor(data.M)) {
-    im.tree.Inverse(im.Minv);
-  } else {
+  // M = L^T D L through the tree (manikin::TreeInverse: no fill-in). Lean: M^-1 and A are
+  // never formed; M^-1 Jc^T is nc tree solves (ApplyA and TaskRowsTimesA do the rest). A
+  // dense M^-1 only if a pivot is not positive, or for the dense reference.
+  im.tree_ok = im.tree.Factor(data.M);
+  if (!im.tree_ok) {
     im.llt.compute(data.M);
     im.Minv.setIdentity();
     im.llt.solveInPlace(im.Minv);
+  } else if (im.dense_reference) {
+    im.tree.Inverse(im.Minv);
   }
-  im.A = im.Minv;
+  if (im.dense_reference) im.A = im.Minv;
   im.c.setZero();
   if (nc > 0) {
     auto MJ = im.MinvJcT.leftCols(nc);
-    MJ.noalias() = im.Minv * im.Jc.topRows(nc).transpose();
+    if (im.dense_reference) {
+      MJ.noalias() = im.Minv * im.Jc.topRows(nc).transpose();
+    } else {
+      auto B = im.Bsolve.topLeftCorner(nv, nc);
+      B = im.Jc.topRows(nc).transpose();
+      im.MinvSolve(B);
+      MJ = B;
+    }
     auto Lc = im.Lc.topLeftCorner(nc, nc);
     Lc.noalias() = im.Jc.topRows(nc) * MJ;
     DampedCholesky(Lc, cfg.damping, Lc.diagonal().maxCoeff());
@@ -844,7 +919,7 @@ void Controller::Impl::StageContacts(Diagnostics& dg) noexcept {
     X = MJ.transpose();
     Lc.triangularView<Eigen::Lower>().solveInPlace(X);
     Lc.transpose().triangularView<Eigen::Upper>().solveInPlace(X);
-    im.A.noalias() -= MJ * X;
+    if (im.dense_reference) im.A.noalias() -= MJ * X;
     auto y = im.tmp_nc.head(nc);
     y = im.JcdotV.head(nc);
     Lc.triangularView<Eigen::Lower>().solveInPlace(y);
@@ -959,7 +1034,13 @@ void Controller::Impl::StageTasks(const RobotState& s, const TargetSet& targets,
     }
   }
   im.level_row_start[num_levels] = rows;
-  dg.damped_rows = rows > 0 ? im.projector.Compute(im.J_all.topRows(rows), im.A, cfg.damping) : 0;
+  dg.damped_rows = 0;
+  if (rows > 0 && im.dense_reference) {
+    dg.damped_rows = im.projector.Compute(im.J_all.topRows(rows), im.A, cfg.damping);
+  } else if (rows > 0) {
+    im.TaskRowsTimesA(im.J_all.topRows(rows));
+    dg.damped_rows = im.projector.ComputeWithJW(im.J_all.topRows(rows), im.JW.topRows(rows), cfg.damping);
+  }
   im.gamma_hier.setZero();
   im.gamma_low_pass.setZero();
   im.gamma_low_hier.setZero();
@@ -1124,7 +1205,8 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
         }
       }
       for (int r = 0; r < nd; ++r) {
-        im.tmp_nv.noalias() = im.A * im.Jd.row(r).transpose();  // A symmetric
+        im.gen = im.Jd.row(r).transpose();
+        im.ApplyA(im.gen, im.tmp_nv);  // A symmetric
         im.R.row(r) = im.Kacc(ta) * im.tmp_nv.tail(nj).transpose();
       }
       m = nd;
@@ -1199,7 +1281,7 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
         const double near = std::min(std::min(qj, qp) - lo[j], hi[j] - std::max(qj, qp));
         if (near > act + jm) continue;
         if (std::min(qj, qp) - lo[j] < act + jm) {
-          im.R.row(m) = (taj * taj) * im.A.block(6 + j, 6, 1, nj);
+          im.R.row(m) = (taj * taj) * im.AColumn(6 + j).tail(nj).transpose();
           // Never pushed away from where it coasts to in one step: q' >= min(q + h v,
           // lo + margin). A joint resting on its limit (a knee locked straight, a spine
           // leaning back on its stop) is not pressed into it: the simulator's limit would
@@ -1211,7 +1293,7 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
           ++dg.lcp_limit_rows;
         }
         if (hi[j] - std::max(qj, qp) < act + jm) {
-          im.R.row(m) = -(taj * taj) * im.A.block(6 + j, 6, 1, nj);
+          im.R.row(m) = -(taj * taj) * im.AColumn(6 + j).tail(nj).transpose();
           im.qlcp[m] = std::max(qj + h * v[6 + j], hi[j] - jm) - qp;
           ++m;
           ++dg.lcp_limit_rows;

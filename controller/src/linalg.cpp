@@ -61,8 +61,22 @@ int PriorityProjector::Compute(const Eigen::Ref<const Eigen::MatrixXd>& J,
   if (m_ == 0) return 0;
   J_.topRows(m_) = J.topRows(m_);
   JW_.topRows(m_).noalias() = J.topRows(m_) * W;
+  return Factorise(options);
+}
+
+int PriorityProjector::ComputeWithJW(const Eigen::Ref<const Eigen::MatrixXd>& J,
+                                     const Eigen::Ref<const Eigen::MatrixXd>& JW,
+                                     const DampingOptions& options) noexcept {
+  m_ = static_cast<int>(std::min<Eigen::Index>(J.rows(), J_.rows()));
+  if (m_ == 0) return 0;
+  J_.topRows(m_) = J.topRows(m_);
+  JW_.topRows(m_) = JW.topRows(m_);
+  return Factorise(options);
+}
+
+int PriorityProjector::Factorise(const DampingOptions& options) noexcept {
   auto L = L_.topLeftCorner(m_, m_);
-  L.noalias() = JW_.topRows(m_) * J.topRows(m_).transpose();
+  L.noalias() = JW_.topRows(m_) * J_.topRows(m_).transpose();
   const double scale = L.diagonal().cwiseAbs().maxCoeff();
   return DampedCholesky(L, options, scale);
 }

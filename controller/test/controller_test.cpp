@@ -361,6 +361,98 @@ TEST(RealTime, StepAllocatesNothing) {
 }
 
 
+// The lean feet-held dynamics (M^-1 and A never formed: products with A through the tree's
+// factor of M and the feet's columns) against the unoptimised dense path (M^-1 and A as
+// dense matrices, as the controller computed them before) over a few hundred steps of a
+// moving manikin with guides, the LCP active (CoM, contact and joint-limit rows), ellipse
+// and polygon support, and stepping on (support phases through an unloading): the torques
+// sent, the LCP's size and activity and the predictions agree to rounding.
+TEST(LeanDynamics, StepsEqualTheDenseReferenceToRounding) {
+  Rig rig;
+  const auto& lo = rig.model.lower_limits();
+  for (int variant = 0; variant < 3; ++variant) {
+    ControllerConfig cfg = ControllerConfig::Defaults();
+    cfg.balance.support = variant == 1 ? BalanceConfig::Support::kPolygon : BalanceConfig::Support::kEllipse;
+    cfg.balance.brake_time_s = 0.3;
+    GuideConfig g;
+    g.name = "drill";
+    g.task = "right_hand";
+    g.position = GuideConfig::Position::kLine;
+    g.point = Vector3d(0.4, -0.2, 0.9);
+    g.orientation = GuideConfig::Orientation::kFixed;
+    cfg.guides.push_back(g);
+    GuideConfig l;
+    l.name = "lamp";
+    l.task = "left_hand";
+    l.orientation = GuideConfig::Orientation::kAim;
+    l.point = Vector3d(1.0, 0.2, 0.9);
+    cfg.guides.push_back(l);
+    if (variant == 2) {
+      cfg.tasks.push_back(testing::HeldPelvisTask());
+      cfg.stepping.enabled = true;
+      cfg.stepping.pelvis_follow_mps = 0.4;
+      cfg.balance.criterion = BalanceConfig::Criterion::kCapturePoint;
+    }
+    auto lean = Controller::Create(rig.model, cfg);
+    auto dense = Controller::Create(rig.model, cfg);
+    dense->UseDenseReference(true);
+    CommandOut out_lean = lean->MakeCommand(), out_dense = lean->MakeCommand();
+    RobotState s = rig.state;
+    if (variant == 2) {
+      // Knees bent: with straight legs, feet held, the held pelvis's vertical row is exactly
+      // singular (a_kk at rounding level, pivot set to the damping floor), and both paths
+      // then return their rounding noise amplified by 1 / sqrt(floor) (1e-7 apart).
+      for (int j = 0; j < rig.model.nj(); ++j)
+        if (rig.model.joint_names()[j].find("knee") != std::string::npos)
+          s.q[7 + j] = lo[j] + 0.25 * (rig.model.upper_limits()[j] - lo[j]);
+    }
+    TargetSet t = rig.targets;
+    manikin::Data d(rig.model);
+    manikin::ComputeAll(rig.model, d, s.q, s.v);
+    for (auto [tr, r] : {std::pair{TargetRole::kLeftFoot, manikin::Role::kLeftFoot},
+                         std::pair{TargetRole::kRightFoot, manikin::Role::kRightFoot}}) {
+      t[tr].valid = true;
+      t[tr].X_world = d.X_world_link[rig.model.RoleLink(r)];
+    }
+    double worst = 0.0, worst_delta = 0.0;
+    int active = 0, limit_rows = 0, lifted = 0;
+    for (int k = 0; k < 300; ++k) {
+      // A moving, changing state: the CoM moving forward (the braking rows act), joints
+      // swinging, the first joints resting on their lower limits (joint-limit rows).
+      s.v.setZero();
+      s.v.head<3>() = Vector3d(0.4 + 0.2 * std::sin(0.05 * k), 0.1, 0.0);
+      for (int j = 0; j < rig.model.nj(); ++j) s.v[6 + j] = 0.3 * std::cos(0.02 * k + j);
+      for (int j = 0; j < 3; ++j) s.q[7 + j] = lo[j] + 0.001 * (k % 3);
+      t[TargetRole::kHead].X_world.translation().x() = d.X_world_link[rig.model.RoleLink(manikin::Role::kHead)]
+                                                           .translation().x() + 0.3 * std::sin(0.01 * k);
+      if (variant == 2) {
+        t.contacts.valid = true;
+        t.contacts.in_contact = {k < 50 || k > 250, true};  // the actor lifts the left foot
+      }
+      const StepStatus st_lean = lean->Step(s, t, &out_lean);
+      const StepStatus st_dense = dense->Step(s, t, &out_dense);
+      ASSERT_EQ(st_lean, st_dense) << "variant " << variant << " step " << k;
+      ASSERT_EQ(out_lean.diag.lcp_size, out_dense.diag.lcp_size) << "variant " << variant << " step " << k;
+      ASSERT_EQ(out_lean.diag.lcp_active, out_dense.diag.lcp_active) << "variant " << variant << " step " << k;
+      ASSERT_EQ(out_lean.diag.feet[0].phase, out_dense.diag.feet[0].phase) << "variant " << variant << " step " << k;
+      const double scale = 1.0 + out_dense.tau.cwiseAbs().maxCoeff();
+      worst = std::max(worst, (out_lean.tau - out_dense.tau).cwiseAbs().maxCoeff() / scale);
+      worst_delta = std::max(worst_delta, std::abs(out_lean.diag.delta_next - out_dense.diag.delta_next));
+      active += out_dense.diag.lcp_active ? 1 : 0;
+      limit_rows += out_dense.diag.lcp_limit_rows;
+      lifted += out_dense.diag.feet[0].phase != FootPhase::kSupport ? 1 : 0;
+    }
+    std::printf("variant %d: |tau_lean - tau_dense| / (1 + |tau|) <= %.2e, |delta_next| diff %.2e; LCP active in %d "
+                "of 300 steps, %d joint-limit rows, left foot out of support %d steps\n",
+                variant, worst, worst_delta, active, limit_rows, lifted);
+    EXPECT_LT(worst, 1e-10) << "variant " << variant;
+    EXPECT_LT(worst_delta, 1e-9) << "variant " << variant;
+    EXPECT_GT(active, 0) << "variant " << variant;  // the LCP's rows were exercised
+    EXPECT_GT(limit_rows, 0) << "variant " << variant;
+    if (variant == 2) EXPECT_GT(lifted, 0);  // the support phases ran
+  }
+}
+
 // ---- stepping: the followed pelvis reference (issue 13) -----------------------------------
 // A standing 1.20 m manikin held still (the same state every step: the controller alone),
 // stepping on, a held pelvis task, the actor's left foot up: the left foot unloads and the

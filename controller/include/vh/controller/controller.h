@@ -219,6 +219,12 @@ class Controller {
   /// Resets the fades, the stepping states, the held targets, the tank and the LCP memory.
   void Reset() noexcept;
 
+  /// For tests: true computes the feet-held dynamics the unoptimised way (M^-1 and the
+  /// contact-consistent A formed as dense nv x nv matrices, every product with A a dense
+  /// one); false (the default) never forms them (products with A through the tree's
+  /// factor of M and the feet's nc columns). The torques agree to rounding. RT-safe.
+  void UseDenseReference(bool on) noexcept;
+
   const ControllerConfig& config() const noexcept;
   const manikin::Model& model() const noexcept;
   int num_tasks() const noexcept;

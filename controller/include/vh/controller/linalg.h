@@ -51,6 +51,9 @@ class PriorityProjector {
   /// factor of J W J^T. Returns the number of damped rows. RT-safe.
   int Compute(const Eigen::Ref<const Eigen::MatrixXd>& J, const Eigen::Ref<const Eigen::MatrixXd>& W,
               const DampingOptions& options) noexcept;
+  /// The same with JW = J W given (m x n; e.g. computed without forming W). RT-safe.
+  int ComputeWithJW(const Eigen::Ref<const Eigen::MatrixXd>& J, const Eigen::Ref<const Eigen::MatrixXd>& JW,
+                    const DampingOptions& options) noexcept;
 
   /// g <- N_r^T g = g - J_r^T (J_r W J_r^T)^-1 J_r W g, J_r = first r rows of J. r = 0:
   /// no change. RT-safe.
@@ -71,6 +74,8 @@ class PriorityProjector {
   Eigen::MatrixXd JW_;   // max_rows x n
   Eigen::MatrixXd L_;    // max_rows x max_rows, damped Cholesky of J W J^T
   Eigen::VectorXd y_;    // max_rows
+
+  int Factorise(const DampingOptions& options) noexcept;  // L_ from J_, JW_
 };
 
 /// Damped least-squares pseudo-inverse J^+ = J^T (J J^T + lambda^2 I)^-1 (setup helper for
