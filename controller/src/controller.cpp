@@ -104,7 +104,8 @@ struct Controller::Impl {
   VectorXd JcdotV, c, F_all, gamma_pass, gamma_hier, gamma_free, gvec, tau_free,
       tau_lcp, last_tau_lcp, gen, vdot, vdot_free, tmp_nv, qlcp, zlcp, wlcp, tmp_nc, lam0, gamma_low_pass,
       gamma_low_hier, tau_low, tau_shift, yact;
-  MatrixXd RA, Gact;  // active rows of the first LCP pass and R_A W R_A^T
+  MatrixXd RA, RAW, Gact;  // active rows of the first LCP pass, R_A W and R_A W R_A^T
+  MatrixXd Gall;           // R W R^T of every row (each LCP solve takes its block)
   Eigen::VectorXi act;
   MatrixXd R;  // LCP rows in joint-torque space (max_lcp_rows x nj)
   MatrixXd RW;  // R W (W = lcp_weight)
@@ -315,6 +316,8 @@ struct Controller::Impl {
     R.setZero(max_lcp_rows, nj);
     RW.setZero(max_lcp_rows, nj);
     RA.setZero(max_lcp_rows, nj);
+    RAW.setZero(max_lcp_rows, nj);
+    Gall.setZero(max_lcp_rows, max_lcp_rows);
     Gact.setZero(max_lcp_rows, max_lcp_rows);
     yact.setZero(max_lcp_rows);
     act.setZero(max_lcp_rows);
@@ -1303,11 +1306,18 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
     dg.lcp_size = m;
     dg.lcp_contact_rows = m_contact;
     if (m > 0) {
+      // R W and R W R^T once for all rows: every solve below (the fallback, the second pass,
+      // the restored first pass) and the re-projection take their rows' blocks.
+      im.RW.topRows(m) = im.R.topRows(m) * im.lcp_weight.asDiagonal();
+      im.Gall.topLeftCorner(m, m).noalias() = im.RW.topRows(m) * im.R.topRows(m).transpose();
       auto solve = [&](int r0, int n) {
         auto Ml = im.Mlcp.topLeftCorner(n, n);
-        auto RW = im.RW.topRows(n);
-        RW = im.R.middleRows(r0, n) * im.lcp_weight.asDiagonal();
-        Ml.noalias() = RW * im.R.middleRows(r0, n).transpose();
+        if (im.dense_reference) {  // the unoptimised path: formed again for each solve
+          im.RAW.topRows(n) = im.R.middleRows(r0, n) * im.lcp_weight.asDiagonal();
+          Ml.noalias() = im.RAW.topRows(n) * im.R.middleRows(r0, n).transpose();
+        } else {
+          Ml = im.Gall.block(r0, r0, n, n);
+        }
         // Constraint force mixing: W + eps diag(W) is positive definite, so the LCP always
         // has a solution; a row that cannot hold with the others gives way by
         // eps W_ii z_i instead of making the whole problem infeasible.
@@ -1341,12 +1351,15 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
         for (int i = 0; i < n; ++i)
           if (im.zlcp[i] > 0.0) im.act[na++] = r0 + i;
         if (na > 0) {
-          for (int a = 0; a < na; ++a) im.RA.row(a) = im.R.row(im.act[a]);
+          for (int a = 0; a < na; ++a) {
+            im.RA.row(a) = im.R.row(im.act[a]);
+            im.RAW.row(a) = im.RW.row(im.act[a]);
+          }
           auto RAa = im.RA.topRows(na);
-          auto RAW = im.RW.topRows(na);  // overwritten by the next solve anyway
-          RAW = RAa * im.lcp_weight.asDiagonal();
+          auto RAW = im.RAW.topRows(na);
           auto G = im.Gact.topLeftCorner(na, na);
-          G.noalias() = RAW * RAa.transpose();
+          for (int a = 0; a < na; ++a)
+            for (int b = 0; b < na; ++b) G(a, b) = im.Gall(im.act[a], im.act[b]);
           auto y = im.yact.head(na);
           y.noalias() = RAa * im.tau_low;
           DampedCholesky(G, cfg.damping, G.diagonal().maxCoeff());
@@ -1371,7 +1384,7 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
       dg.lcp_iterations = r.pivots;
       dg.lcp_residual = r.residual;
       if (r.status == LcpStatus::kOk) {
-        im.tau_lcp.noalias() = im.RW.topRows(n).transpose() * im.zlcp.head(n);
+        im.tau_lcp.noalias() = im.RW.middleRows(r0, n).transpose() * im.zlcp.head(n);
         for (int i = 0; i < n; ++i) {
           if (!(im.zlcp[i] > 0.0)) continue;
           const int row = r0 + i;

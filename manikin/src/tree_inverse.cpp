@@ -99,14 +99,34 @@ void TreeInverse::SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const noexcept {
 }
 
 void TreeInverse::SolveColumnsInPlace(Eigen::Ref<RowMajorMatrix> B) const noexcept {
+  // Plain row loops (the rows are short: a few to a few dozen right-hand sides); a row still
+  // zero on the way up (a dof no right-hand side reaches, e.g. off the task's chains) has
+  // nothing to pass to its ancestors.
+  const int m = static_cast<int>(B.cols());
+  const Eigen::Index ld = B.outerStride();
+  double* base = B.data();
   for (int k = nv_ - 1; k >= 0; --k) {
+    const double* rk = base + k * ld;
+    bool zero = true;
+    for (int q = 0; q < m && zero; ++q) zero = rk[q] == 0.0;
+    if (zero) continue;
     const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
-    for (int c = b + 1; c < e; ++c) B.row(chain_[static_cast<size_t>(c)]) -= rows_[c] * B.row(k);
+    for (int c = b + 1; c < e; ++c) {
+      double* rj = base + chain_[static_cast<size_t>(c)] * ld;
+      const double l = rows_[c];
+      for (int q = 0; q < m; ++q) rj[q] -= l * rk[q];
+    }
   }
   for (int k = 0; k < nv_; ++k) {
     const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
-    B.row(k) *= 1.0 / rows_[b];
-    for (int c = b + 1; c < e; ++c) B.row(k) -= rows_[c] * B.row(chain_[static_cast<size_t>(c)]);
+    double* rk = base + k * ld;
+    const double dinv = 1.0 / rows_[b];
+    for (int q = 0; q < m; ++q) rk[q] *= dinv;
+    for (int c = b + 1; c < e; ++c) {
+      const double* rj = base + chain_[static_cast<size_t>(c)] * ld;
+      const double l = rows_[c];
+      for (int q = 0; q < m; ++q) rk[q] -= l * rj[q];
+    }
   }
 }
 
