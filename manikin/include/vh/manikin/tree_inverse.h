@@ -12,11 +12,12 @@
 // and each joint dof's parent is the dof of its nearest ancestor link that has one (5 for
 // the links on the root).
 //
-// Solves M x = b without forming M^-1 (SolveInPlace, SolveColumnsInPlace): x = L^-1 D^-1 L^-T b, one pass up
-// the tree and one down, about 2 n times the mean chain length multiply-adds per right-hand
-// side (~800 at 41 dofs, where M^-1 b with a formed M^-1 costs n^2 = 1700 and forming it
-// 2e4). With several right-hand sides stored as the columns of a row-major matrix, every
-// update is a contiguous row axpy over all of them.
+// The solves (SolveInPlace, SolveColumnsInPlace) give M^-1 b without forming M^-1:
+// x = L^-1 D^-1 L^-T b, one pass up the tree and one down, about 2 n times the mean chain
+// length multiply-adds per right-hand side (~1000 at 41 dofs, the base's six dofs on every
+// chain; M^-1 b with a formed M^-1 costs n^2 = 1700, forming it 2e4). With several
+// right-hand sides as the columns of a row-major matrix, every update is a contiguous row
+// axpy over all of them.
 //
 // Real-time: the constructor allocates; Factor(), Inverse() and the solves are noexcept
 // and allocate nothing.
