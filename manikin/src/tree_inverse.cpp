@@ -50,6 +50,10 @@ bool TreeInverse::Factor(const Eigen::Ref<const Eigen::MatrixXd>& M) noexcept {
       rk[p] = a;
     }
   }
+  return true;
+}
+
+void TreeInverse::Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) noexcept {
   // Rows of Y = L^-1 (L Y = I, ancestors first): y_k = e_k - sum_{m anc k} L_km y_m.
   for (int k = 0; k < nv_; ++k) {
     const int b = chain_begin_[static_cast<size_t>(k)], len = chain_begin_[static_cast<size_t>(k) + 1] - b;
@@ -65,10 +69,6 @@ bool TreeInverse::Factor(const Eigen::Ref<const Eigen::MatrixXd>& M) noexcept {
     }
     for (int p = 0; p < len; ++p) Y_(k, chain_[static_cast<size_t>(b + p)]) = yk[p];
   }
-  return true;
-}
-
-void TreeInverse::Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) const noexcept {
   // M^-1 = Y D^-1 Y^T: column a is sum over k on a's chain of Y_ak / D_k times column k of Y,
   // which is nonzero only on k's subtree (rows >= k).
   for (int a = 0; a < nv_; ++a) {
@@ -77,6 +77,55 @@ void TreeInverse::Inverse(Eigen::Ref<Eigen::MatrixXd> Minv) const noexcept {
     for (int c = chain_begin_[static_cast<size_t>(a)]; c < chain_begin_[static_cast<size_t>(a) + 1]; ++c) {
       const int k = chain_[static_cast<size_t>(c)];
       col.tail(nv_ - k).noalias() += (Y_(a, k) * dinv_[k]) * Y_.col(k).tail(nv_ - k);
+    }
+  }
+}
+
+// M x = b as L^T D L x = b: u = L^-T b from the leaves up (once u_k is final, all its
+// descendants having been done, it leaves b_j -= L_kj u_k on each ancestor j), u /= D, then
+// x = L^-1 u from the root down (x_k = u_k - sum over ancestors j of L_kj x_j).
+void TreeInverse::SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const noexcept {
+  for (int k = nv_ - 1; k >= 0; --k) {
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    const double xk = x[k];
+    for (int c = b + 1; c < e; ++c) x[chain_[static_cast<size_t>(c)]] -= rows_[c] * xk;
+  }
+  for (int k = 0; k < nv_; ++k) {
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    double s = x[k] / rows_[b];
+    for (int c = b + 1; c < e; ++c) s -= rows_[c] * x[chain_[static_cast<size_t>(c)]];
+    x[k] = s;
+  }
+}
+
+void TreeInverse::SolveColumnsInPlace(Eigen::Ref<RowMajorMatrix> B) const noexcept {
+  // Plain row loops (the rows are short: a few to a few dozen right-hand sides); a row still
+  // zero on the way up (a dof no right-hand side reaches, e.g. off the task's chains) has
+  // nothing to pass to its ancestors.
+  const int m = static_cast<int>(B.cols());
+  const Eigen::Index ld = B.outerStride();
+  double* base = B.data();
+  for (int k = nv_ - 1; k >= 0; --k) {
+    const double* rk = base + k * ld;
+    bool zero = true;
+    for (int q = 0; q < m && zero; ++q) zero = rk[q] == 0.0;
+    if (zero) continue;
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    for (int c = b + 1; c < e; ++c) {
+      double* rj = base + chain_[static_cast<size_t>(c)] * ld;
+      const double l = rows_[c];
+      for (int q = 0; q < m; ++q) rj[q] -= l * rk[q];
+    }
+  }
+  for (int k = 0; k < nv_; ++k) {
+    const int b = chain_begin_[static_cast<size_t>(k)], e = chain_begin_[static_cast<size_t>(k) + 1];
+    double* rk = base + k * ld;
+    const double dinv = 1.0 / rows_[b];
+    for (int q = 0; q < m; ++q) rk[q] *= dinv;
+    for (int c = b + 1; c < e; ++c) {
+      const double* rj = base + chain_[static_cast<size_t>(c)] * ld;
+      const double l = rows_[c];
+      for (int q = 0; q < m; ++q) rk[q] -= l * rj[q];
     }
   }
 }
