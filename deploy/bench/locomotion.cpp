@@ -113,21 +113,20 @@ std::vector<Job> FindJobs(const std::string& root, const std::string& shared, co
     // The first variant's controller overrides (e.g. stepping on), as the demo applies them.
     // Then the --set overrides of the command line, on every scenario.
     const bool over = n["variants"] && n["variants"][0]["overrides"] && n["variants"][0]["overrides"]["controller"];
+    // A config's text with the variant's overrides (if any) and then the --set ones.
+    auto overridden = [](const std::string& yaml, const YAML::Node* variant, const std::vector<std::string>& kvs) {
+      YAML::Node doc = YAML::Load(yaml);
+      if (variant) Merge(doc, *variant);
+      for (const auto& kv : kvs) vh::inproc::SetYamlPath(doc, kv);
+      YAML::Emitter em;
+      em << doc;
+      return std::string(em.c_str());
+    };
     if (over || !sets.empty()) {
-      YAML::Node doc = YAML::Load(j.controller_yaml);
-      if (over) Merge(doc, n["variants"][0]["overrides"]["controller"]);
-      for (const auto& kv : sets) vh::inproc::SetYamlPath(doc, kv);
-      YAML::Emitter em;
-      em << doc;
-      j.controller_yaml = em.c_str();
+      const YAML::Node variant = over ? n["variants"][0]["overrides"]["controller"] : YAML::Node();
+      j.controller_yaml = overridden(j.controller_yaml, over ? &variant : nullptr, sets);
     }
-    if (!physics_sets.empty()) {
-      YAML::Node doc = YAML::Load(j.physics_yaml);
-      for (const auto& kv : physics_sets) vh::inproc::SetYamlPath(doc, kv);
-      YAML::Emitter em;
-      em << doc;
-      j.physics_yaml = em.c_str();
-    }
+    if (!physics_sets.empty()) j.physics_yaml = overridden(j.physics_yaml, nullptr, physics_sets);
     j.duration_s = n["duration_s"].as<double>();
     j.walking = n["walking"] && n["walking"].as<bool>();
     for (const auto& a : n["avatars"]) {

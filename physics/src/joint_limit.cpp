@@ -9,11 +9,7 @@ namespace vh::physics {
 
 SpeculativeJointLimit::SpeculativeJointLimit(btMultiBody* body, int link, btScalar lower,
                                              btScalar upper, btScalar erp)
-    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 2, true,
-                            MULTIBODY_CONSTRAINT_LIMIT),
-      lower_(lower),
-      upper_(upper),
-      erp_(erp) {
+    : SpeculativeLimit(body, link, 2, erp), lower_(lower), upper_(upper) {
   finalizeMultiDof();
 }
 
@@ -43,8 +39,34 @@ btScalar LimitRhs(btScalar distance, btScalar rel_vel, btScalar erp, btScalar dt
 }
 }  // namespace
 
-int SpeculativeJointLimit::getIslandIdA() const { return IslandOf(m_bodyA, m_linkA); }
-int SpeculativeJointLimit::getIslandIdB() const { return IslandOf(m_bodyB, m_linkB); }
+SpeculativeLimit::SpeculativeLimit(btMultiBody* body, int link, int rows, btScalar erp)
+    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, rows, true,
+                            MULTIBODY_CONSTRAINT_LIMIT),
+      erp_(erp) {}
+
+int SpeculativeLimit::getIslandIdA() const { return IslandOf(m_bodyA, m_linkA); }
+int SpeculativeLimit::getIslandIdB() const { return IslandOf(m_bodyB, m_linkB); }
+
+btMultiBodySolverConstraint& SpeculativeLimit::AddRow(btMultiBodyConstraintArray& rows,
+                                                      btMultiBodyJacobianData& data,
+                                                      const btContactSolverInfo& info, int row,
+                                                      btScalar distance) {
+  btMultiBodySolverConstraint& c = rows.expandNonInitializing();
+  c.m_orgConstraint = this;
+  c.m_orgDofIndex = row;
+  c.m_multiBodyA = m_bodyA;
+  c.m_multiBodyB = m_bodyB;
+  const btVector3 zero(0, 0, 0);
+  const btScalar rel_vel = fillMultiBodyConstraint(c, data, jacobianA(row), jacobianB(row), zero, zero,
+                                                   zero, zero, 0, info, 0, m_maxAppliedImpulse);
+  c.m_contactNormal1.setZero();
+  c.m_contactNormal2.setZero();
+  c.m_relpos1CrossNormal.setZero();
+  c.m_relpos2CrossNormal.setZero();
+  c.m_rhs = LimitRhs(distance, rel_vel, erp_, info.m_timeStep) * c.m_jacDiagABInv;
+  c.m_rhsPenetration = 0;
+  return c;
+}
 
 void SpeculativeJointLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
                                                  btMultiBodyJacobianData& data,
@@ -61,18 +83,8 @@ void SpeculativeJointLimit::createConstraintRows(btMultiBodyConstraintArray& row
   for (int row = 0; row < 2; ++row) {
     const btScalar distance = getPosition(row);  // > 0: not yet at the limit
     if (distance > reach) continue;
-    btMultiBodySolverConstraint& c = rows.expandNonInitializing();
-    c.m_orgConstraint = this;
-    c.m_orgDofIndex = row;
-    c.m_multiBodyA = m_bodyA;
-    c.m_multiBodyB = m_bodyB;
-    const btVector3 zero(0, 0, 0);
-    const btScalar rel_vel = fillMultiBodyConstraint(c, data, jacobianA(row), jacobianB(row), zero,
-                                                     zero, zero, zero, 0, info, 0,
-                                                     m_maxAppliedImpulse);
+    btMultiBodySolverConstraint& c = AddRow(rows, data, info, row, distance);
     const btScalar direction = row ? -1 : 1;
-    c.m_contactNormal1.setZero();
-    c.m_contactNormal2.setZero();
     if (link.m_jointType == btMultibodyLink::eRevolute) {
       const btVector3 axis =
           direction * quatRotate(link.m_cachedWorldTransform.getRotation(), link.m_axes[0].m_topVec);
@@ -83,11 +95,7 @@ void SpeculativeJointLimit::createConstraintRows(btMultiBodyConstraintArray& row
           direction * quatRotate(link.m_cachedWorldTransform.getRotation(), link.m_axes[0].m_bottomVec);
       c.m_contactNormal1 = axis;
       c.m_contactNormal2 = -axis;
-      c.m_relpos1CrossNormal.setZero();
-      c.m_relpos2CrossNormal.setZero();
     }
-    c.m_rhs = LimitRhs(distance, rel_vel, erp_, dt) * c.m_jacDiagABInv;
-    c.m_rhsPenetration = 0;
   }
 }
 
@@ -95,12 +103,7 @@ SpeculativeChainLimit::SpeculativeChainLimit(btMultiBody* body, int link,
                                              const spherical::ChainJoint* joint,
                                              const Eigen::Vector3d& lower,
                                              const Eigen::Vector3d& upper, btScalar erp)
-    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 6, true,
-                            MULTIBODY_CONSTRAINT_LIMIT),
-      joint_(joint),
-      lower_(lower),
-      upper_(upper),
-      erp_(erp) {
+    : SpeculativeLimit(body, link, 6, erp), joint_(joint), lower_(lower), upper_(upper) {
   finalizeMultiDof();
 }
 
@@ -108,9 +111,6 @@ void SpeculativeChainLimit::finalizeMultiDof() {
   allocateJacobiansMultiDof();  // zero-initialised; the rows' entries are set every step
   m_numDofsFinalized = m_jacSizeBoth;
 }
-
-int SpeculativeChainLimit::getIslandIdA() const { return IslandOf(m_bodyA, m_linkA); }
-int SpeculativeChainLimit::getIslandIdB() const { return IslandOf(m_bodyB, m_linkB); }
 
 void SpeculativeChainLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
                                                  btMultiBodyJacobianData& data,
@@ -132,21 +132,7 @@ void SpeculativeChainLimit::createConstraintRows(btMultiBodyConstraintArray& row
       // As SpeculativeJointLimit: the lower row on A, the upper row (negated) on B.
       btScalar* jac = side ? jacobianB(row) : jacobianA(row);
       for (int k = 0; k < 3; ++k) jac[offset + k] = (side ? -1 : 1) * rate_rows(i, k);
-      btMultiBodySolverConstraint& c = rows.expandNonInitializing();
-      c.m_orgConstraint = this;
-      c.m_orgDofIndex = row;
-      c.m_multiBodyA = m_bodyA;
-      c.m_multiBodyB = m_bodyB;
-      const btVector3 zero(0, 0, 0);
-      const btScalar rel_vel = fillMultiBodyConstraint(c, data, jacobianA(row), jacobianB(row),
-                                                       zero, zero, zero, zero, 0, info, 0,
-                                                       m_maxAppliedImpulse);
-      c.m_contactNormal1.setZero();
-      c.m_contactNormal2.setZero();
-      c.m_relpos1CrossNormal.setZero();
-      c.m_relpos2CrossNormal.setZero();
-      c.m_rhs = LimitRhs(distance, rel_vel, erp_, dt) * c.m_jacDiagABInv;
-      c.m_rhsPenetration = 0;
+      AddRow(rows, data, info, row, distance);
     }
   }
 }

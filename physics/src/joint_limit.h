@@ -12,43 +12,54 @@
 
 namespace vh::physics {
 
-class SpeculativeJointLimit : public btMultiBodyConstraint {
+/// What both limits share: a constraint of a link on its parent (same body), the islands
+/// of their colliders, and one speculative row at `distance` (> 0: not yet reached) over
+/// the row's Jacobians as set: approach at most at distance / dt, Baumgarte push-back past
+/// it (erp: fraction of a violation removed per step).
+class SpeculativeLimit : public btMultiBodyConstraint {
+ public:
+  int getIslandIdA() const override;
+  int getIslandIdB() const override;
+  void debugDraw(btIDebugDraw*) override {}
+
+ protected:
+  SpeculativeLimit(btMultiBody* body, int link, int rows, btScalar erp);
+  /// Appends row `row` to `rows`, its contact normals and cross normals zero.
+  btMultiBodySolverConstraint& AddRow(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
+                                      const btContactSolverInfo& info, int row, btScalar distance);
+  btScalar erp_;
+};
+
+class SpeculativeJointLimit : public SpeculativeLimit {
  public:
   /// erp: fraction of a violation removed per step.
   SpeculativeJointLimit(btMultiBody* body, int link, btScalar lower, btScalar upper, btScalar erp);
 
   void finalizeMultiDof() override;
-  int getIslandIdA() const override;
-  int getIslandIdB() const override;
   void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
                             const btContactSolverInfo& info) override;
-  void debugDraw(btIDebugDraw*) override {}
 
  private:
-  btScalar lower_, upper_, erp_;
+  btScalar lower_, upper_;
 };
 
 /// The same limits for the three angles of a chain built as one spherical link (see
 /// spherical_chain.h): angle i's rows act on the link's three dofs with the row
 /// dq_i/domega_b = (E^-1 R_C_b)_i, recomputed from the joint's quaternion every step, with
 /// the same speculative reach and push-back as above. Up to 6 rows (2 per angle).
-class SpeculativeChainLimit : public btMultiBodyConstraint {
+class SpeculativeChainLimit : public SpeculativeLimit {
  public:
   /// joint must outlive the constraint. lower/upper: the chain's angle limits [rad].
   SpeculativeChainLimit(btMultiBody* body, int link, const spherical::ChainJoint* joint,
                         const Eigen::Vector3d& lower, const Eigen::Vector3d& upper, btScalar erp);
 
   void finalizeMultiDof() override;
-  int getIslandIdA() const override;
-  int getIslandIdB() const override;
   void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
                             const btContactSolverInfo& info) override;
-  void debugDraw(btIDebugDraw*) override {}
 
  private:
   const spherical::ChainJoint* joint_;
   Eigen::Vector3d lower_, upper_;
-  btScalar erp_;
 };
 
 }  // namespace vh::physics
