@@ -393,7 +393,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
   }
   if (auto b = n["balance"]) {
     CheckKeys(c, b, "balance", {"enabled", "support", "margin_m", "brake_time_s", "activation_m",
-                                "contact_rows", "cop_margin_m", "min_normal_N", "friction",
+                                "contact_rows", "distribute_feet_wrench", "cop_margin_m", "min_normal_N", "friction",
                                 "joint_limit_rows", "joint_margin_rad", "joint_activation_rad", "joint_brake_time_s", "cfm", "cfm_contact", "normal_slack_N",
                                 "above_level", "priority_over_tasks", "criterion"});
     cfg.balance.enabled = GetB(c, b["enabled"], "balance.enabled", true);
@@ -405,6 +405,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     cfg.balance.brake_time_s = GetD(c, b["brake_time_s"], "balance.brake_time_s", cfg.balance.brake_time_s, 0, 1);
     cfg.balance.activation_m = GetD(c, b["activation_m"], "balance.activation_m", cfg.balance.activation_m, 1e-6, 1);
     cfg.balance.contact_rows = GetB(c, b["contact_rows"], "balance.contact_rows", cfg.balance.contact_rows);
+    cfg.balance.distribute_feet_wrench = GetB(c, b["distribute_feet_wrench"], "balance.distribute_feet_wrench", cfg.balance.distribute_feet_wrench);
     cfg.balance.cop_margin_m = GetD(c, b["cop_margin_m"], "balance.cop_margin_m", cfg.balance.cop_margin_m, 0, 0.1);
     cfg.balance.min_normal_N = GetD(c, b["min_normal_N"], "balance.min_normal_N", cfg.balance.min_normal_N, 0, 1e4);
     cfg.balance.friction = GetD(c, b["friction"], "balance.friction", cfg.balance.friction, 0.05, 2);

@@ -116,6 +116,9 @@ struct Controller::Impl {
   PriorityProjector projector;
   int max_lcp_rows = 0;  // support edges + 2 feet + 2 limits per joint
   LcpSolver lcp{1};
+  LcpSolver dist_lcp{1};                     // StageDistribute: 2 kFootRows rows
+  MatrixXd Tdist, TdistW;                    // nj x 6: joint torques of a unit internal wrench (/ W)
+  int dist_failures = 0;
   std::array<int, kMaxTasks + 1> level_row_start{};
   std::array<int, kMaxTasks> task_row{};
   std::array<TaskWrench, kMaxTasks> wrenches{};
@@ -185,6 +188,10 @@ struct Controller::Impl {
   void StageTasks(const RobotState& s, const TargetSet& targets, Diagnostics& dg) noexcept;
   // tau_free and tau_low: the generalized forces realised through the feet.
   void StageRealise() noexcept;
+  // balance.distribute_feet_wrench: the pressure between and within two held soles (joint
+  // torques that change the feet's wrenches and no acceleration) moved so that each foot
+  // pushes, keeps its centre of pressure in its sole and its force in the friction pyramid.
+  void StageDistribute(Diagnostics& dg) noexcept;
   // The balance LCP (CoM / capture-point, contact-wrench and joint-limit rows).
   void StageBalance(const RobotState& s, Diagnostics& dg) noexcept;
   // Clamp, the one-step prediction under the torques sent, foot wrenches, haptic feedback.
@@ -313,6 +320,9 @@ struct Controller::Impl {
     Jd.setZero(kMaxSupportEdges, nv);
     max_lcp_rows = kMaxSupportEdges + 2 * kFootRows + 2 * nj;
     lcp = LcpSolver(max_lcp_rows);
+    dist_lcp = LcpSolver(2 * kFootRows);
+    Tdist.setZero(nj, 6);
+    TdistW.setZero(nj, 6);
     R.setZero(max_lcp_rows, nj);
     RW.setZero(max_lcp_rows, nj);
     RA.setZero(max_lcp_rows, nj);
@@ -830,6 +840,7 @@ void Controller::Reset() noexcept {
   im.tank = im.cfg.tank_initial_J;
   im.last_tau_lcp.setZero();
   im.lcp_failures = 0;
+  im.dist_failures = 0;
 }
 
 // ---- the stages of one step (Controller::Step), over the workspace of Impl ----------------
@@ -1115,6 +1126,101 @@ void Controller::Impl::StageRealise() noexcept {
   im.gamma_low_pass += alpha * im.gamma_low_hier;
   im.Realise(im.gamma_low_pass, im.tau_low);
   im.status = nc > 0 ? StepStatus::kOk : StepStatus::kNoSupport;
+}
+
+void Controller::Impl::StageDistribute(Diagnostics& dg) noexcept {
+  dg.distribute_active = false;
+  dg.distribute_failures = dist_failures;
+  if (!cfg.balance.distribute_feet_wrench || foot_block[0] < 0 || foot_block[1] < 0) return;
+  using M6 = Eigen::Matrix<double, 6, 6>;
+  using V6 = Eigen::Matrix<double, 6, 1>;
+  const int k0 = foot_block[0], k1 = foot_block[1];
+  // Internal wrenches: y on the first foot, -JbR^-T JbL^T y on the second, so that the base
+  // sees none (Jc_b^T N = 0). Joint torques tau += Tdist y = -Jc_j^T N y change the feet's
+  // wrenches by D y = -X_j Tdist y and, the feet being held, no acceleration.
+  const M6 JbL = Jc.block<6, 6>(k0, 0), JbR = Jc.block<6, 6>(k1, 0);
+  const Eigen::PartialPivLU<M6> luR(JbR.transpose());
+  const M6 N1 = -luR.solve(JbL.transpose());
+  Tdist.noalias() = -Jc.block(k0, 6, 6, nj).transpose();
+  Tdist.noalias() -= Jc.block(k1, 6, 6, nj).transpose() * N1;
+  // Only pressure moves between and within the soles: the vertical force and the roll and
+  // pitch moments of y. A horizontal force pair (legs squeezing) or a yaw moment pair is
+  // held by friction alone, and in soft contacts (Bullet) it became slip that fed itself
+  // (the violations grew to hundreds of N within 20 ms and the 1.20 m avatar fell while
+  // standing).
+  Tdist.col(0).setZero();
+  Tdist.col(1).setZero();
+  Tdist.col(5).setZero();
+  Eigen::Matrix<double, 12, 6> D;
+  D.topRows<6>().noalias() = X.block(k0, 6, 6, nj) * Tdist;
+  D.bottomRows<6>().noalias() = X.block(k1, 6, 6, nj) * Tdist;
+  D = -D;
+  // Rows g^T y + g0 >= 0 of each foot (sole frame, as the LCP's contact rows): pushing
+  // (F_z >= min_normal), centre of pressure in the sole shrunk by cop_margin_m, friction
+  // pyramid, and a landing or leaving foot's load cap.
+  constexpr int kMax = 2 * kFootRows;
+  Eigen::Matrix<double, kMax, 6> G;
+  Eigen::Matrix<double, kMax, 1> g0;
+  int m = 0;
+  const double mu = cfg.balance.friction, cm = cfg.balance.cop_margin_m;
+  for (int f = 0; f < 2; ++f) {
+    const int k = foot_block[f];
+    const Eigen::Matrix3d& Rs = X_world_sole[f].linear();
+    const Eigen::Vector4d& bx = sole_box[f];
+    const double x0 = bx[0] + cm, x1 = bx[1] - cm, y0 = bx[2] + cm, y1 = bx[3] - cm;
+    V6 wf = lam0.segment<6>(k);
+    wf.noalias() -= X.block(k, 6, 6, nj) * tau_free;
+    double fz_min = cfg.balance.min_normal_N, cap = -1.0;
+    const double load = cfg.stepping.enabled ? phases.foot(f).load : 1.0;
+    if (load < 1.0) {
+      cap = load * model.total_mass() * 9.81;
+      fz_min = std::min(fz_min, cap);
+    }
+    Eigen::Matrix<double, kFootRows, 6> a = Eigen::Matrix<double, kFootRows, 6>::Zero();
+    Eigen::Matrix<double, kFootRows, 1> c0 = Eigen::Matrix<double, kFootRows, 1>::Zero();
+    a(0, 2) = 1.0;  c0[0] = -fz_min;
+    a(1, 2) = x1;  a(1, 4) = 1.0;
+    a(2, 2) = -x0; a(2, 4) = -1.0;
+    a(3, 2) = y1;  a(3, 3) = -1.0;
+    a(4, 2) = -y0; a(4, 3) = 1.0;
+    a(5, 2) = mu;  a(5, 0) = -1.0;
+    a(6, 2) = mu;  a(6, 0) = 1.0;
+    a(7, 2) = mu;  a(7, 1) = -1.0;
+    a(8, 2) = mu;  a(8, 1) = 1.0;
+    const int nr = cap >= 0.0 ? kFootRows : kFootRows - 1;
+    if (cap >= 0.0) { a(9, 2) = -1.0; c0[9] = cap; }
+    for (int i = 0; i < nr; ++i) {
+      V6 aw;
+      aw.head<3>() = Rs * a.row(i).head<3>().transpose();
+      aw.tail<3>() = Rs * a.row(i).tail<3>().transpose();
+      G.row(m).noalias() = aw.transpose() * D.middleRows<6>(6 * f);
+      g0[m] = aw.dot(wf) + c0[i];
+      ++m;
+    }
+  }
+  if (g0.head(m).minCoeff() >= 0.0) return;  // already inside: nothing to move
+  // min 1/2 |Tdist y|_W^2 (the smallest change of the joint torques, weighted as the LCP's
+  // torques) subject to G y + g0 >= 0; its dual is an LCP in the rows' multipliers:
+  // y = H^-1 G^T z, w = G H^-1 G^T z + g0.
+  TdistW = lcp_weight.cwiseInverse().asDiagonal() * Tdist;
+  M6 H;
+  H.noalias() = Tdist.transpose() * TdistW;
+  H.diagonal().array() += 1e-9 * std::max(1.0, H.diagonal().maxCoeff());
+  // Fixed sizes throughout (the unused rows zero): nothing is allocated.
+  G.bottomRows(kMax - m).setZero();
+  const Eigen::LLT<M6> llt(H);
+  const Eigen::Matrix<double, 6, kMax> HiGt = llt.solve(G.transpose());
+  Eigen::Matrix<double, kMax, kMax> Md = G * HiGt;
+  for (int i = 0; i < m; ++i) Md(i, i) += 1e-6 * Md(i, i) + 1e-12;
+  Eigen::Matrix<double, kMax, 1> z = Eigen::Matrix<double, kMax, 1>::Zero(), w;
+  const LcpResult r = dist_lcp.Solve(Md.topLeftCorner(m, m), g0.head(m), z.head(m), w.head(m));
+  if (r.status != LcpStatus::kOk) {
+    dg.distribute_failures = ++dist_failures;
+    return;
+  }
+  const V6 y = HiGt * z;
+  tau_free.noalias() += Tdist * y;
+  dg.distribute_active = true;
 }
 
 void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexcept {
@@ -1478,6 +1584,7 @@ StepStatus Controller::Step(const RobotState& s, const TargetSet& targets, Comma
   im.StageContacts(dg);                 // held feet: Jc, A, c, the ground wrench map
   im.StageTasks(s, targets, dg);        // task stack, priorities, posture, passivity
   im.StageRealise();                    // realisation through the feet
+  im.StageDistribute(dg);               // the feet's pressure inside their soles
   im.StageBalance(s, dg);               // balance LCP
   im.StageOutput(out);                  // clamp, predictions, feedback, diagnostics
   return im.status;

@@ -373,6 +373,74 @@ TEST(ContactRows, KeepTheCentreOfPressureInsideTheSole) {
   CheckContactRows(st, cfg, true, "hand task only, hard rows and cfm_contact 1e-4");
 }
 
+// ---- 2b. the feet's pressure distribution (balance.distribute_feet_wrench) ------------------
+
+// The balance LCP off, so that the torque sent is tau_free: with the distribution the
+// oracle's accelerations are those without it (the pressure moved between and within the
+// soles moves nothing), each foot's horizontal force and yaw moment are unchanged, and the
+// centres of pressure that the free torques put outside the soles are inside, each foot
+// pressing at least min_normal_N.
+TEST(FeetWrenchDistribution, MovesPressureInsideTheSolesWithoutChangingTheMotion) {
+  Stand st(3, 0.05);
+  // A far target to the avatar's right whose base part is realised through the feet: the
+  // weighted least-norm realisation shares the roll moment between the feet, and both
+  // centres of pressure leave their soles sideways while their sum stays between them.
+  st.Target(TargetRole::kRightHand, manikin::Role::kRightHand, Vector3d(0.0, -0.4, 0.0));
+  ControllerConfig cfg = StandConfig();
+  cfg.task_base_wrench = ControllerConfig::TaskBaseWrench::kContacts;
+  cfg.tasks[3].max_force_N = 60.0;
+  cfg.balance.enabled = false;
+  cfg.balance.min_normal_N = 30.0;
+  const std::array<bool, 2> both{{true, true}};
+  const Kkt kkt(st.model, st.data, st.state.q, st.state.v, both);
+  std::array<Eigen::Vector4d, 2> box{{SoleBox(st.model, 0, cfg.balance.cop_margin_m),
+                                      SoleBox(st.model, 1, cfg.balance.cop_margin_m)}};
+  const Outcome off = RunOnce(st, cfg, kkt);
+  ControllerConfig on_cfg = cfg;
+  on_cfg.balance.distribute_feet_wrench = true;
+  const Outcome on = RunOnce(st, on_cfg, kkt);
+  ASSERT_FALSE(off.diag.distribute_active);
+  ASSERT_TRUE(on.diag.distribute_active);
+  EXPECT_EQ(on.diag.distribute_failures, 0);
+  ASSERT_EQ(off.diag.clamped_joints, 0);
+  ASSERT_EQ(on.diag.clamped_joints, 0);
+  double outside_off = -1e9;
+  for (int f = 0; f < 2; ++f) {
+    outside_off = std::max(outside_off, CopOutside(off.w[f], box[f]));
+    std::printf("foot %d: without F_z %.1f N cop (%.4f, %.4f) outside %.4f m | with F_z %.1f N cop (%.4f, %.4f) "
+                "outside %.4f m\n", f, off.w[f][2], -off.w[f][4] / off.w[f][2], off.w[f][3] / off.w[f][2],
+                CopOutside(off.w[f], box[f]), on.w[f][2], -on.w[f][4] / on.w[f][2], on.w[f][3] / on.w[f][2],
+                CopOutside(on.w[f], box[f]));
+  }
+  ASSERT_GT(outside_off, 0.01);  // meaningful: without it a centre of pressure is out by > 1 cm
+  VectorXd vdot_off, vdot_on, lam_off, lam_on;
+  kkt.Solve(off.tau, &vdot_off, &lam_off);
+  kkt.Solve(on.tau, &vdot_on, &lam_on);
+  EXPECT_LE((vdot_on - vdot_off).cwiseAbs().maxCoeff(), 1e-7 * std::max(1.0, vdot_off.cwiseAbs().maxCoeff()));
+  EXPECT_GT((on.tau - off.tau).cwiseAbs().maxCoeff(), 1.0);  // the torques did change
+  for (int f = 0; f < 2; ++f) {
+    const int k = kkt.block[f];
+    // World frame: horizontal force and vertical moment untouched (no friction asked for).
+    EXPECT_NEAR(lam_on[k], lam_off[k], 1e-6) << "foot " << f;
+    EXPECT_NEAR(lam_on[k + 1], lam_off[k + 1], 1e-6) << "foot " << f;
+    EXPECT_NEAR(lam_on[k + 5], lam_off[k + 5], 1e-6) << "foot " << f;
+    EXPECT_LE(CopOutside(on.w[f], box[f]), 1e-6) << "foot " << f;
+    EXPECT_GE(on.w[f][2], cfg.balance.min_normal_N - 1e-6) << "foot " << f;
+    EXPECT_LE(std::abs(on.w[f][0]), cfg.balance.friction * on.w[f][2] + 1e-6) << "foot " << f;
+    EXPECT_LE(std::abs(on.w[f][1]), cfg.balance.friction * on.w[f][2] + 1e-6) << "foot " << f;
+  }
+  // Feet that already hold: nothing is moved (the torques are those without it, exactly).
+  Stand calm(3, 0.05);
+  ControllerConfig calm_cfg = StandConfig();
+  calm_cfg.balance.enabled = false;
+  const Kkt calm_kkt(calm.model, calm.data, calm.state.q, calm.state.v, both);
+  const Outcome c_off = RunOnce(calm, calm_cfg, calm_kkt);
+  calm_cfg.balance.distribute_feet_wrench = true;
+  const Outcome c_on = RunOnce(calm, calm_cfg, calm_kkt);
+  EXPECT_FALSE(c_on.diag.distribute_active);
+  EXPECT_EQ(c_on.tau, c_off.tau);
+}
+
 // ---- 3. joint-limit rows -------------------------------------------------------------------
 
 VectorXd JointWeights(const manikin::Model& model) {
@@ -513,7 +581,8 @@ TEST(ContactRowsConfig, EveryKeyParses) {
       "    - {name: right_hand, target: right_hand, position: {kp: 100, kd: 10}}\n"
       "  balance: {contact_rows: false, cop_margin_m: 0.02, min_normal_N: 15, friction: 0.8,\n"
       "            normal_slack_N: 40, joint_limit_rows: true, joint_margin_rad: 0.05,\n"
-      "            joint_activation_rad: 0.2, cfm: 0.1, cfm_contact: 0.003}\n",
+      "            joint_activation_rad: 0.2, cfm: 0.1, cfm_contact: 0.003,\n"
+      "            distribute_feet_wrench: true}\n",
       "t.yaml");
   EXPECT_EQ(c.task_base_wrench, ControllerConfig::TaskBaseWrench::kNone);
   EXPECT_FALSE(c.posture.projected);
@@ -531,6 +600,7 @@ TEST(ContactRowsConfig, EveryKeyParses) {
   EXPECT_EQ(b.joint_activation_rad, 0.2);
   EXPECT_EQ(b.cfm, 0.1);
   EXPECT_EQ(b.cfm_contact, 0.003);
+  EXPECT_TRUE(b.distribute_feet_wrench);
   // Defaults (config.h) when the keys are absent.
   const ControllerConfig d = ParseControllerConfig("controller: {balance: {enabled: true}}\n", "t.yaml");
   EXPECT_EQ(d.task_base_wrench, ControllerConfig::TaskBaseWrench::kContacts);
@@ -544,6 +614,7 @@ TEST(ContactRowsConfig, EveryKeyParses) {
   EXPECT_EQ(d.balance.normal_slack_N, 20.0);
   EXPECT_EQ(d.balance.cfm, 0.02);
   EXPECT_EQ(d.balance.cfm_contact, 1e-4);
+  EXPECT_FALSE(d.balance.distribute_feet_wrench);
   // The shipped configuration file still parses.
   EXPECT_NO_THROW(LoadControllerConfig(std::string(VH_SOURCE_DIR) + "/controller/config/controller.yaml"));
 }

@@ -133,6 +133,44 @@ TEST(RealTime, StepWithContactAndJointLimitRowsAllocatesNothing) {
   EXPECT_LT(worst_outside, 1e-3);
 }
 
+// balance.distribute_feet_wrench: the pressure moved between the soles (a small LCP over
+// fixed-size matrices) allocates nothing. A far target to the right puts the centres of
+// pressure outside the soles sideways, so the distribution acts at every step with both feet.
+TEST(RealTime, StepWithTheFeetWrenchDistributionAllocatesNothing) {
+  const manikin::Model model = testing::MakeManikin(1.2, 25.0);
+  manikin::Data data(model);
+  ControllerConfig cfg = ControllerConfig::Defaults();
+  cfg.stepping.enabled = false;
+  cfg.balance.distribute_feet_wrench = true;
+  cfg.balance.min_normal_N = 10.0;
+  cfg.task_base_wrench = ControllerConfig::TaskBaseWrench::kContacts;
+  cfg.tasks[3].max_force_N = 40.0;
+  RobotState s;
+  s.q = model.NeutralConfiguration();
+  s.v = Eigen::VectorXd::Zero(model.nv());
+  manikin::ComputeAll(model, data, s.q, s.v);
+  testing::FeetOnFloor(model, data, &s);
+  TargetSet t;
+  t[TargetRole::kRightHand].valid = true;
+  t[TargetRole::kRightHand].X_world = data.X_world_link[model.RoleLink(manikin::Role::kRightHand)];
+  t[TargetRole::kRightHand].X_world.translation() += Eigen::Vector3d(0.0, -0.6, 0.0);
+  auto ctl = Controller::Create(model, cfg);
+  CommandOut out = ctl->MakeCommand();
+  ctl->Step(s, t, &out);  // warm-up (held targets initialised)
+  vh::testing::AllocationScope scope;
+  Eigen::internal::set_is_malloc_allowed(false);
+  int active = 0;
+  for (int k = 0; k < 30; ++k) {
+    s.feet[1].num_points = (k % 10 == 9) ? 0 : 4;  // one foot down now and then
+    ctl->Step(s, t, &out);
+    active += out.diag.distribute_active;
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_EQ(scope.Count(), 0u);
+  EXPECT_EQ(active, 27);  // every step with both feet down
+  EXPECT_EQ(out.diag.distribute_failures, 0);
+}
+
 // Stepping on, capture-point rows: the support phases go through unloading, swing (the foot
 // a tracking task, the task order re-sorted), touch-down and loading without allocating.
 // The base moves toward the left foot so the capture point is over the left sole.

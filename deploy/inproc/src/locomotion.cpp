@@ -97,6 +97,9 @@ void PrintTraceLine(std::FILE* out, double t, const controller::CommandOut& c,
   std::fprintf(out, " | com (%+.3f %+.3f) v (%+.2f %+.2f) cp (%+.3f %+.3f) d/d2 %+.2f",
                d.com_xy.x(), d.com_xy.y(), d.com_velocity_xy.x(), d.com_velocity_xy.y(),
                d.capture_point_xy.x(), d.capture_point_xy.y(), d.delta_over_d2);
+  std::fprintf(out, " ref (%+.3f %+.3f) v (%+.2f %+.2f) dist %d", d.pelvis_follow_ref_xy.x(),
+               d.pelvis_follow_ref_xy.y(), d.pelvis_follow_velocity_xy.x(), d.pelvis_follow_velocity_xy.y(),
+               d.distribute_active ? 1 : 0);
   for (int f = 0; f < 2; ++f) {
     const auto& w = d.foot_wrench[f];
     std::fprintf(out, " | %c F (%+4.0f %+4.0f %+4.0f)", f == 0 ? 'L' : 'R', w[0], w[1], w[2]);

@@ -35,7 +35,9 @@ variants:
           stepping: {enabled: true, unload_max_s: 2.5, use_capture_point: true,
                      pelvis_follow_accel_mps2: 2, pelvis_follow_com: true,
                      catch_after_s: 0.02}
-          balance: {criterion: capture_point}
+          # The feet's pressure moved inside their soles before the LCP (controller/README.md,
+          # "Stepping"): 1 fall in 162 perturbed runs of the 27 real-clip rows, 15 without.
+          balance: {criterion: capture_point, distribute_feet_wrench: true}
           # A foot's yaw moment weighted as 0.05 m of force, not 0.02 m (controller/README.md,
           # "Stepping"): the tasks' yaw moments in a turn were realised as opposite
           # horizontal forces on the feet that a landing foot could not hold.

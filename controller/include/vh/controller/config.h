@@ -107,6 +107,15 @@ struct BalanceConfig {
   /// force inside a friction pyramid of coefficient friction, so the held feet never
   /// roll, lift or slide and the constrained-dynamics model stays true.
   bool contact_rows = true;
+  /// With two feet held, before the LCP: the pressure between and within the soles (joint
+  /// torques that change the feet's vertical forces and roll / pitch moments and, the feet
+  /// being held, no acceleration) is moved, by the smallest weighted change of the joint
+  /// torques, so that each foot pushes (min_normal_N, a landing or leaving foot's load
+  /// cap), keeps its centre of pressure in its sole (cop_margin_m) and its force in the
+  /// friction pyramid; the LCP then starts from feet that hold (controller/README.md,
+  /// "Stepping"). false: the weighted least-norm realisation alone (a foot may be pulled;
+  /// the LCP's contact rows correct it with torques that also move the body).
+  bool distribute_feet_wrench = false;
   double cop_margin_m = 0.01;   ///< [0, 0.1]
   double min_normal_N = 0.0;    ///< [0, 1e4]
   /// A foot's normal force may rise at most this much above its free prediction [N]

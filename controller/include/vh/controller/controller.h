@@ -144,6 +144,8 @@ struct Diagnostics {
   int lcp_limit_rows = 0;         ///< of lcp_size: joint-limit rows
   bool lcp_fallback = false;      ///< the full LCP failed; solved with the contact rows only
   bool lcp_reprojected = false;   ///< lower tasks taken out of the active rows (second pass)
+  bool distribute_active = false;  ///< balance.distribute_feet_wrench moved the feet's pressure
+  int distribute_failures = 0;     ///< its problems without a solution since the start (cumulative)
   // Feet.
   std::array<bool, 2> foot_support{};  ///< held by the controller this step
   /// Ground wrench on each held foot predicted for the torques sent (constrained
