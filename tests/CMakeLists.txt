@@ -39,7 +39,7 @@ if(_have AND VH_PYTHON3)
   # for 0.8 s there, and no walk takes as many steps as the actor (issue 13's note).
   set(_loco_assert --assert "ran to the end")
   foreach(s IN ITEMS walk_cmu_0601 sidestep_cmu turn_left_cmu turn_right_cmu walk_xsens walk_mass balance_mass
-                     reach_vicon)
+                     reach_vicon walk_cmu_markers walk_opensim squat_dart)
     add_test(NAME scenario_locomotion_${s}
       COMMAND ${VH_PYTHON3} ${CMAKE_SOURCE_DIR}/deploy/demo/demo.py ${s} ${_loco_assert} --duration 1.5 --no-plots
               --root ${CMAKE_SOURCE_DIR} --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}

@@ -38,7 +38,7 @@ DEFAULT_SCHEDULE = "sequential"
 ALL = ["table_lean", "self_collision", "drill_guide", "dwarf_balance", "walk_cmu",
        # Real clips of ../shared/data/mocap (issue 13): each on three avatars.
        "walk_cmu_0601", "sidestep_cmu", "turn_left_cmu", "turn_right_cmu", "walk_xsens", "walk_mass",
-       "balance_mass", "reach_vicon"]
+       "balance_mass", "reach_vicon", "walk_cmu_markers", "walk_opensim", "squat_dart"]
 
 
 class SetupError(Exception):
