@@ -395,6 +395,28 @@ struct Controller::Impl {
     return l * l;
   }
 
+  // The conditions of a held foot f on its sole-frame wrench (F, N), value a w + c0 >= 0:
+  // F_z >= fz_min, the centre of pressure inside the sole shrunk by cop_margin_m (exact
+  // rows, x0 F_z <= -N_y <= x1 F_z, ...), the friction pyramid and, in row 9, F_z <= fz_max.
+  void FootRows(int f, double fz_min, double fz_max, Eigen::Matrix<double, kFootRows, 6>& a,
+                Eigen::Matrix<double, kFootRows, 1>& c0) const noexcept {
+    const double mu = cfg.balance.friction, cm = cfg.balance.cop_margin_m;
+    const Eigen::Vector4d& bx = sole_box[f];
+    const double x0 = bx[0] + cm, x1 = bx[1] - cm, y0 = bx[2] + cm, y1 = bx[3] - cm;
+    a.setZero();
+    c0.setZero();
+    a(0, 2) = 1.0;  c0[0] = -fz_min;                      // F_z >= min_normal
+    a(1, 2) = x1;  a(1, 4) = 1.0;                         // cop_x <= x1:  x1 F_z + N_y >= 0
+    a(2, 2) = -x0; a(2, 4) = -1.0;                        // cop_x >= x0: -x0 F_z - N_y >= 0
+    a(3, 2) = y1;  a(3, 3) = -1.0;                        // cop_y <= y1:  y1 F_z - N_x >= 0
+    a(4, 2) = -y0; a(4, 3) = 1.0;                         // cop_y >= y0:  N_x - y0 F_z >= 0
+    a(5, 2) = mu;  a(5, 0) = -1.0;                        // |F_x| <= mu F_z
+    a(6, 2) = mu;  a(6, 0) = 1.0;
+    a(7, 2) = mu;  a(7, 1) = -1.0;                        // |F_y| <= mu F_z
+    a(8, 2) = mu;  a(8, 1) = 1.0;
+    a(9, 2) = -1.0; c0[9] = fz_max;                       // F_z <= fz_max
+  }
+
   // Appends the xy of foot f's sole corners (after FK) to pts. The support region comes
   // from the geometry of the soles in contact, not from the contact points: those
   // flicker between 3 and 4 per foot as contact forces vanish at a corner, and a support
@@ -1162,12 +1184,9 @@ void Controller::Impl::StageDistribute(Diagnostics& dg) noexcept {
   Eigen::Matrix<double, kMax, 6> G;
   Eigen::Matrix<double, kMax, 1> g0;
   int m = 0;
-  const double mu = cfg.balance.friction, cm = cfg.balance.cop_margin_m;
   for (int f = 0; f < 2; ++f) {
     const int k = foot_block[f];
     const Eigen::Matrix3d& Rs = X_world_sole[f].linear();
-    const Eigen::Vector4d& bx = sole_box[f];
-    const double x0 = bx[0] + cm, x1 = bx[1] - cm, y0 = bx[2] + cm, y1 = bx[3] - cm;
     V6 wf = lam0.segment<6>(k);
     wf.noalias() -= X.block(k, 6, 6, nj) * tau_free;
     double fz_min = cfg.balance.min_normal_N, cap = -1.0;
@@ -1176,19 +1195,10 @@ void Controller::Impl::StageDistribute(Diagnostics& dg) noexcept {
       cap = load * model.total_mass() * 9.81;
       fz_min = std::min(fz_min, cap);
     }
-    Eigen::Matrix<double, kFootRows, 6> a = Eigen::Matrix<double, kFootRows, 6>::Zero();
-    Eigen::Matrix<double, kFootRows, 1> c0 = Eigen::Matrix<double, kFootRows, 1>::Zero();
-    a(0, 2) = 1.0;  c0[0] = -fz_min;
-    a(1, 2) = x1;  a(1, 4) = 1.0;
-    a(2, 2) = -x0; a(2, 4) = -1.0;
-    a(3, 2) = y1;  a(3, 3) = -1.0;
-    a(4, 2) = -y0; a(4, 3) = 1.0;
-    a(5, 2) = mu;  a(5, 0) = -1.0;
-    a(6, 2) = mu;  a(6, 0) = 1.0;
-    a(7, 2) = mu;  a(7, 1) = -1.0;
-    a(8, 2) = mu;  a(8, 1) = 1.0;
-    const int nr = cap >= 0.0 ? kFootRows : kFootRows - 1;
-    if (cap >= 0.0) { a(9, 2) = -1.0; c0[9] = cap; }
+    Eigen::Matrix<double, kFootRows, 6> a;
+    Eigen::Matrix<double, kFootRows, 1> c0;
+    FootRows(f, fz_min, cap, a, c0);
+    const int nr = cap >= 0.0 ? kFootRows : kFootRows - 1;  // no ceiling but a load cap
     for (int i = 0; i < nr; ++i) {
       V6 aw;
       aw.head<3>() = Rs * a.row(i).head<3>().transpose();
@@ -1324,13 +1334,10 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
     // (b) Contact wrench of each held foot (beyond the paper): lambda_f = lam0_f - X_j,f tau
     //     kept with its centre of pressure in the sole, pushing, inside the friction pyramid.
     if (cfg.balance.contact_rows) {
-      const double mu = cfg.balance.friction, cm = cfg.balance.cop_margin_m;
       for (int f = 0; f < 2; ++f) {
         const int k = im.foot_block[f];
         if (k < 0) continue;
         const Eigen::Matrix3d& Rs = im.X_world_sole[f].linear();
-        const Eigen::Vector4d& bx = im.sole_box[f];
-        const double x0 = bx[0] + cm, x1 = bx[1] - cm, y0 = bx[2] + cm, y1 = bx[3] - cm;
         // Ground wrench of this foot under tau_free, sole frame.
         Eigen::Matrix<double, 6, 1> wf = im.lam0.segment<6>(k);
         wf.noalias() -= im.X.block(k, 6, 6, nj) * im.tau_free;
@@ -1351,18 +1358,9 @@ void Controller::Impl::StageBalance(const RobotState& s, Diagnostics& dg) noexce
           fz_max = std::min(fz_max, cap);
           fz_min = std::min(fz_min, cap);
         }
-        Eigen::Matrix<double, kFootRows, 6> a = Eigen::Matrix<double, kFootRows, 6>::Zero();
-        Eigen::Matrix<double, kFootRows, 1> c0 = Eigen::Matrix<double, kFootRows, 1>::Zero();
-        a(0, 2) = 1.0;  c0[0] = -fz_min;                      // F_z >= min_normal
-        a(1, 2) = x1;  a(1, 4) = 1.0;                         // cop_x <= x1:  x1 F_z + N_y >= 0
-        a(2, 2) = -x0; a(2, 4) = -1.0;                        // cop_x >= x0: -x0 F_z - N_y >= 0
-        a(3, 2) = y1;  a(3, 3) = -1.0;                        // cop_y <= y1:  y1 F_z - N_x >= 0
-        a(4, 2) = -y0; a(4, 3) = 1.0;                         // cop_y >= y0:  N_x - y0 F_z >= 0
-        a(5, 2) = mu;  a(5, 0) = -1.0;                        // |F_x| <= mu F_z
-        a(6, 2) = mu;  a(6, 0) = 1.0;
-        a(7, 2) = mu;  a(7, 1) = -1.0;                        // |F_y| <= mu F_z
-        a(8, 2) = mu;  a(8, 1) = 1.0;
-        a(9, 2) = -1.0; c0[9] = fz_max;                       // F_z <= F_z,free + slack
+        Eigen::Matrix<double, kFootRows, 6> a;
+        Eigen::Matrix<double, kFootRows, 1> c0;
+        im.FootRows(f, fz_min, fz_max, a, c0);  // row 9: F_z <= F_z,free + slack
         for (int i = 0; i < kFootRows; ++i) {
           Eigen::Matrix<double, 6, 1> aw;
           aw.head<3>() = Rs * a.row(i).head<3>().transpose();

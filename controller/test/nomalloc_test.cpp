@@ -51,6 +51,29 @@ TEST(RealTime, StepAllocatesNothingUnderEigenNoMalloc) {
   }
 }
 
+// The neutral pose with the feet on the floor, joint j (if >= 0) at q_j moving at v_j.
+RobotState NeutralOnTheFloor(const manikin::Model& model, manikin::Data& data, int j, double q_j, double v_j) {
+  RobotState s;
+  s.q = model.NeutralConfiguration();
+  s.v = Eigen::VectorXd::Zero(model.nv());
+  if (j >= 0) {
+    s.q[7 + j] = q_j;
+    s.v[6 + j] = v_j;
+  }
+  manikin::ComputeAll(model, data, s.q, s.v);
+  testing::FeetOnFloor(model, data, &s);
+  return s;
+}
+
+// The right hand's target: where the hand is (after FK), moved by d.
+TargetSet RightHandMoved(const manikin::Model& model, const manikin::Data& data, const Eigen::Vector3d& d) {
+  TargetSet t;
+  t[TargetRole::kRightHand].valid = true;
+  t[TargetRole::kRightHand].X_world = data.X_world_link[model.RoleLink(manikin::Role::kRightHand)];
+  t[TargetRole::kRightHand].X_world.translation() += d;
+  return t;
+}
+
 // The same with the contact-wrench rows and the joint-limit rows both present and binding:
 // a far hand target (its base part through the feet) rolls the feet without the rows, and
 // an elbow at its lower limit moves fast into it.
@@ -64,21 +87,13 @@ TEST(RealTime, StepWithContactAndJointLimitRowsAllocatesNothing) {
   cfg.balance.min_normal_N = 10.0;
   cfg.task_base_wrench = ControllerConfig::TaskBaseWrench::kContacts;
   cfg.tasks[3].max_force_N = 40.0;
-  RobotState s;
-  s.q = model.NeutralConfiguration();
-  s.v = Eigen::VectorXd::Zero(model.nv());
   int elbow = -1;
   for (int j = 0; j < model.nj(); ++j)
     if (model.joint_names()[j].find("r_elbow") != std::string::npos && elbow < 0) elbow = j;
   ASSERT_GE(elbow, 0);
-  s.q[7 + elbow] = model.lower_limits()[elbow] + 0.0005;  // at its limit (default rows)
-  s.v[6 + elbow] = -1.5;
-  manikin::ComputeAll(model, data, s.q, s.v);
-  testing::FeetOnFloor(model, data, &s);
-  TargetSet t;
-  t[TargetRole::kRightHand].valid = true;
-  t[TargetRole::kRightHand].X_world = data.X_world_link[model.RoleLink(manikin::Role::kRightHand)];
-  t[TargetRole::kRightHand].X_world.translation() += Eigen::Vector3d(0.6, -0.1, 0.0);
+  // The elbow at its limit (default rows), moving fast into it.
+  RobotState s = NeutralOnTheFloor(model, data, elbow, model.lower_limits()[elbow] + 0.0005, -1.5);
+  const TargetSet t = RightHandMoved(model, data, Eigen::Vector3d(0.6, -0.1, 0.0));
   // Shrunk sole boxes (sole frame), and how far a centre of pressure leaves them.
   std::array<Eigen::Vector4d, 2> box;
   for (int f = 0; f < 2; ++f) {
@@ -145,15 +160,8 @@ TEST(RealTime, StepWithTheFeetWrenchDistributionAllocatesNothing) {
   cfg.balance.min_normal_N = 10.0;
   cfg.task_base_wrench = ControllerConfig::TaskBaseWrench::kContacts;
   cfg.tasks[3].max_force_N = 40.0;
-  RobotState s;
-  s.q = model.NeutralConfiguration();
-  s.v = Eigen::VectorXd::Zero(model.nv());
-  manikin::ComputeAll(model, data, s.q, s.v);
-  testing::FeetOnFloor(model, data, &s);
-  TargetSet t;
-  t[TargetRole::kRightHand].valid = true;
-  t[TargetRole::kRightHand].X_world = data.X_world_link[model.RoleLink(manikin::Role::kRightHand)];
-  t[TargetRole::kRightHand].X_world.translation() += Eigen::Vector3d(0.0, -0.6, 0.0);
+  RobotState s = NeutralOnTheFloor(model, data, -1, 0.0, 0.0);
+  const TargetSet t = RightHandMoved(model, data, Eigen::Vector3d(0.0, -0.6, 0.0));
   auto ctl = Controller::Create(model, cfg);
   CommandOut out = ctl->MakeCommand();
   ctl->Step(s, t, &out);  // warm-up (held targets initialised)
