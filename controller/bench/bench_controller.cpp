@@ -68,7 +68,10 @@ Result Run(manikin::Skeleton sk, bool lcp_active, int iters, bool stepping = fal
   const manikin::Model model = BenchModel(sk);
   controller::ControllerConfig cfg = controller::ControllerConfig::Defaults();
   cfg.stepping.enabled = stepping;
-  if (stepping) cfg.balance.criterion = controller::BalanceConfig::Criterion::kCapturePoint;
+  if (stepping) {  // the real-clip scenarios' options: capture-point rows, the feet's pressure moved
+    cfg.balance.criterion = controller::BalanceConfig::Criterion::kCapturePoint;
+    cfg.balance.distribute_feet_wrench = true;
+  }
   controller::GuideConfig g;  // a drill guide on the right hand and a lamp on the left
   g.name = "drill";
   g.task = "right_hand";
