@@ -35,8 +35,8 @@ if(_have AND VH_PYTHON3)
   # locomotion). Asserted: every run goes to its end (no service dies, no lockstep wait
   # times out) and physics and the probe agree on the run's digest; issue 13's acceptance
   # checks (no fall, steps, landing, slip, lag, path, hands) are evaluated and printed in
-  # the summary: with stepping on, the 1.20 m avatar falls on the side step and is airborne
-  # for 0.8 s there, and no walk takes as many steps as the actor (issue 13's note).
+  # the summary, not asserted: no walk takes as many steps as the actor (issue 13's note;
+  # ./vh bench locomotion gives the whole clips' falls and steps).
   set(_loco_assert --assert "ran to the end")
   foreach(s IN ITEMS walk_cmu_0601 sidestep_cmu turn_left_cmu turn_right_cmu walk_xsens walk_mass balance_mass
                      reach_vicon walk_cmu_markers walk_opensim squat_dart)
