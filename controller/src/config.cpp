@@ -429,7 +429,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
                                  "min_swing_s", "max_swing_s", "lift_force_N", "swing_level", "swing_height_m",
                                  "swing_time_s", "scale", "max_forward_m", "max_backward_m", "min_width_m",
                                  "max_width_m", "use_capture_point", "pelvis_follow_mps", "pelvis_follow_accel_mps2", "pelvis_follow_com", "touchdown_fraction", "catch_after_s",
-                                 "descend_mps"});
+                                 "descend_mps", "descend_always"});
     auto& st = cfg.stepping;
     st.enabled = GetB(c, s["enabled"], "stepping.enabled", st.enabled);
     st.lift_height_m = GetD(c, s["lift_height_m"], "stepping.lift_height_m", st.lift_height_m, 0.005, 1);
@@ -460,6 +460,7 @@ ControllerConfig ParseControllerConfig(const std::string& text, const std::strin
     st.touchdown_fraction = GetD(c, s["touchdown_fraction"], "stepping.touchdown_fraction", st.touchdown_fraction, 0, 1);
     st.catch_after_s = GetD(c, s["catch_after_s"], "stepping.catch_after_s", st.catch_after_s, 0, 1);
     st.descend_mps = GetD(c, s["descend_mps"], "stepping.descend_mps", st.descend_mps, 0, 5);
+    st.descend_always = GetB(c, s["descend_always"], "stepping.descend_always", st.descend_always);
     if (st.max_width_m > 0 && st.max_width_m < st.min_width_m)
       Fail(source, c.Where(s["max_width_m"], "stepping.max_width_m"), "below stepping.min_width_m");
   }

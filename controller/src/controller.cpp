@@ -577,7 +577,7 @@ void Controller::Impl::SwingTarget(int f, TaskRt& t) noexcept {
   vel.head<2>() = dsm * d.head<2>();
   vel.z() = dsm * (z0 - 0.01 - swing_start[f].z()) + (u < 1.0 ? st.swing_height_m * M_PI / T * std::cos(M_PI * u) : 0.0);
   const double late = phases.foot(f).time_s - T;
-  if (late > 0.0 && st.touchdown_fraction > 0.0) {
+  if (late > 0.0 && (st.touchdown_fraction > 0.0 || st.descend_always)) {
     // Past the planned swing and still in the air: the target keeps going down until the
     // foot touches (a floor lower than the stance sole, a foot held up by its task).
     p.z() -= st.descend_mps * late;

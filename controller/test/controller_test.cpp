@@ -561,5 +561,64 @@ TEST(Stepping, FollowingTheComMovesThePelvisTargetWithTheComNotTheStartOffset) {
   }
 }
 
+// stepping.descend_always: a swing foot that has not touched by the end of its planned
+// swing keeps going down at descend_mps (here it never touches: physics reports no contact),
+// so its task's error grows by descend_mps per second; without it the target stays 1 cm
+// below the stance sole and a foot held a few mm above the floor by its task hovers.
+TEST(Stepping, SwingPastItsPlannedTimeKeepsDescendingUntilItTouches) {
+  auto run = [](bool descend, double* e_early, double* e_late) {
+    const manikin::Model model = testing::MakeManikin(1.2, 25.0);
+    manikin::Data data(model);
+    ControllerConfig cfg = ControllerConfig::Defaults();
+    cfg.stepping.enabled = true;
+    cfg.stepping.scale = 1.0;
+    cfg.stepping.descend_always = descend;
+    cfg.balance.criterion = BalanceConfig::Criterion::kCapturePoint;
+    RobotState s;
+    s.q = model.NeutralConfiguration();
+    s.v = VectorXd::Zero(model.nv());
+    manikin::ComputeAll(model, data, s.q, s.v);
+    testing::FeetOnFloor(model, data, &s);
+    const double y_left = data.X_world_link[model.Foot(manikin::Role::kLeftFoot).link].translation().y();
+    s.v[1] = (y_left - data.com.y()) * PendulumOmega(data.com.z());  // capture point over the left sole
+    TargetSet t;
+    const manikin::Role fr[2] = {manikin::Role::kLeftFoot, manikin::Role::kRightFoot};
+    const TargetRole tr[2] = {TargetRole::kLeftFoot, TargetRole::kRightFoot};
+    for (int f = 0; f < 2; ++f) {
+      t[tr[f]].valid = true;
+      t[tr[f]].X_world = data.X_world_link[model.Foot(fr[f]).link];
+    }
+    int task = -1;
+    for (int i = 0; i < static_cast<int>(cfg.tasks.size()); ++i)
+      if (cfg.tasks[i].target == TargetRole::kRightFoot) task = i;
+    ASSERT_GE(task, 0);
+    auto ctl = Controller::Create(model, cfg);
+    CommandOut out = ctl->MakeCommand();
+    const double z0 = t[TargetRole::kRightFoot].X_world.translation().z();
+    double swing_t = -1.0;
+    for (int k = 0; k < 2000 && swing_t < cfg.stepping.swing_time_s + 0.3; ++k) {
+      // The actor lifts the right foot once; the avatar's foot, once it swings, never
+      // reaches the floor (no contact reported).
+      t[TargetRole::kRightFoot].X_world.translation().z() = z0 + (k >= 10 && k < 300 ? 0.1 : 0.0);
+      if (swing_t >= 0.0) s.feet[1].num_points = 0;
+      ctl->Step(s, t, &out);
+      if (out.diag.feet[1].phase == FootPhase::kSwing) swing_t = swing_t < 0.0 ? 0.0 : swing_t + cfg.step_s;
+      const double late = swing_t - cfg.stepping.swing_time_s;
+      if (std::abs(late - 0.05) < 0.5e-3) *e_early = out.diag.tasks[task].position_error_m;
+      if (std::abs(late - 0.25) < 0.5e-3) *e_late = out.diag.tasks[task].position_error_m;
+    }
+    ASSERT_GE(swing_t, cfg.stepping.swing_time_s + 0.25) << "the foot never swung long enough";
+    EXPECT_EQ(out.diag.feet[1].phase, FootPhase::kSwing);
+  };
+  double e0 = -1, e1 = -1, d0 = -1, d1 = -1;
+  run(false, &e0, &e1);
+  run(true, &d0, &d1);
+  std::printf("swing error 0.05 / 0.25 s past the planned swing: hovering %.4f / %.4f m, descending %.4f / %.4f m\n",
+              e0, e1, d0, d1);
+  EXPECT_NEAR(e1, e0, 1e-6);  // the target holds still: the foot would hover
+  const double descend = ControllerConfig::Defaults().stepping.descend_mps;
+  EXPECT_NEAR(d1 - d0, 0.2 * descend, 0.005);  // 0.2 s at descend_mps, straight down
+}
+
 }  // namespace
 }  // namespace vh::controller

@@ -34,7 +34,7 @@ variants:
           # "Stepping"), the same in every real-clip scenario.
           stepping: {enabled: true, unload_max_s: 2.5, use_capture_point: true,
                      pelvis_follow_accel_mps2: 2, pelvis_follow_com: true,
-                     catch_after_s: 0.02}
+                     catch_after_s: 0.02, descend_always: true}
           # The feet's pressure moved inside their soles before the LCP (controller/README.md,
           # "Stepping"): 1 fall in 162 perturbed runs of the 27 real-clip rows, 15 without.
           balance: {criterion: capture_point, distribute_feet_wrench: true}

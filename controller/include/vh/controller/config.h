@@ -208,6 +208,10 @@ struct SteppingConfig {
   /// min_swing_s when the actor's foot is down.
   double touchdown_fraction = 0.0;
   double descend_mps = 0.2;
+  /// true: past the planned swing a foot that has not touched keeps descending at
+  /// descend_mps whatever touchdown_fraction (a foot held a few mm above the floor by its
+  /// task, below the balance, otherwise hovers while the body tips over the stance sole).
+  bool descend_always = false;
   /// > 0: a support foot that has lost the ground this long [s] while the other foot
   /// stands (the body tipping over the stance foot) swings at once to the placement spot,
   /// moved under the capture point with use_capture_point: a catch step
