@@ -575,19 +575,8 @@ TEST(Stepping, SwingPastItsPlannedTimeKeepsDescendingUntilItTouches) {
     cfg.stepping.descend_always = descend;
     cfg.balance.criterion = BalanceConfig::Criterion::kCapturePoint;
     RobotState s;
-    s.q = model.NeutralConfiguration();
-    s.v = VectorXd::Zero(model.nv());
-    manikin::ComputeAll(model, data, s.q, s.v);
-    testing::FeetOnFloor(model, data, &s);
-    const double y_left = data.X_world_link[model.Foot(manikin::Role::kLeftFoot).link].translation().y();
-    s.v[1] = (y_left - data.com.y()) * PendulumOmega(data.com.z());  // capture point over the left sole
     TargetSet t;
-    const manikin::Role fr[2] = {manikin::Role::kLeftFoot, manikin::Role::kRightFoot};
-    const TargetRole tr[2] = {TargetRole::kLeftFoot, TargetRole::kRightFoot};
-    for (int f = 0; f < 2; ++f) {
-      t[tr[f]].valid = true;
-      t[tr[f]].X_world = data.X_world_link[model.Foot(fr[f]).link];
-    }
+    testing::ReadyToStepOnTheLeft(model, data, &s, &t);
     int task = -1;
     for (int i = 0; i < static_cast<int>(cfg.tasks.size()); ++i)
       if (cfg.tasks[i].target == TargetRole::kRightFoot) task = i;

@@ -190,20 +190,9 @@ TEST(RealTime, StepWithSupportPhasesAllocatesNothing) {
   cfg.stepping.scale = 1.0;
   cfg.balance.criterion = BalanceConfig::Criterion::kCapturePoint;
   RobotState s;
-  s.q = model.NeutralConfiguration();
-  s.v = Eigen::VectorXd::Zero(model.nv());
-  manikin::ComputeAll(model, data, s.q, s.v);
-  testing::FeetOnFloor(model, data, &s);
-  const double y_left = data.X_world_link[model.Foot(manikin::Role::kLeftFoot).link].translation().y();
-  const double omega = PendulumOmega(data.com.z());
-  s.v[1] = (y_left - data.com.y()) * omega;  // capture point over the left sole
   TargetSet t;
+  testing::ReadyToStepOnTheLeft(model, data, &s, &t);
   const manikin::Role fr[2] = {manikin::Role::kLeftFoot, manikin::Role::kRightFoot};
-  const TargetRole tr[2] = {TargetRole::kLeftFoot, TargetRole::kRightFoot};
-  for (int f = 0; f < 2; ++f) {
-    t[tr[f]].valid = true;
-    t[tr[f]].X_world = data.X_world_link[model.Foot(fr[f]).link];
-  }
   auto ctl = Controller::Create(model, cfg);
   CommandOut out = ctl->MakeCommand();
   ctl->Step(s, t, &out);  // warm-up (held targets initialised)

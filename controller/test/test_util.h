@@ -6,6 +6,7 @@
 #include <string>
 
 #include "vh/controller/controller.h"
+#include "vh/controller/stepping.h"
 #include "vh/manikin/anthropometry.h"
 #include "vh/manikin/dynamics.h"
 #include "vh/manikin/model.h"
@@ -46,6 +47,24 @@ inline void FeetOnFloor(const manikin::Model& model, const manikin::Data& data, 
       s->feet[f].points_world[k] =
           data.X_world_link[sole.link] * (sole.X_link_sole * sole.corners_sole[k]);
     }
+  }
+}
+
+/// Ready to step off the right foot: the neutral pose, feet on the floor, the base moving
+/// toward the left foot so that the capture point is over the left sole, and the actor's
+/// foot targets where the avatar's feet are.
+inline void ReadyToStepOnTheLeft(const manikin::Model& model, manikin::Data& data, RobotState* s, TargetSet* t) {
+  s->q = model.NeutralConfiguration();
+  s->v = Eigen::VectorXd::Zero(model.nv());
+  manikin::ComputeAll(model, data, s->q, s->v);
+  FeetOnFloor(model, data, s);
+  const double y_left = data.X_world_link[model.Foot(manikin::Role::kLeftFoot).link].translation().y();
+  s->v[1] = (y_left - data.com.y()) * PendulumOmega(data.com.z());
+  const manikin::Role fr[2] = {manikin::Role::kLeftFoot, manikin::Role::kRightFoot};
+  const TargetRole tr[2] = {TargetRole::kLeftFoot, TargetRole::kRightFoot};
+  for (int f = 0; f < 2; ++f) {
+    (*t)[tr[f]].valid = true;
+    (*t)[tr[f]].X_world = data.X_world_link[model.Foot(fr[f]).link];
   }
 }
 
